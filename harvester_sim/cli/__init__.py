@@ -1,0 +1,1 @@
+"""The ``harvester-sim`` command line: thin wrappers that parse, call the library, print."""

@@ -1,0 +1,80 @@
+"""The linear flutter boundary and the flutter branch (paper Section 5.2, tab:linear).
+
+Both take any callable ``jacobian(u_star) -> (n, n)`` so the same code serves the NFOM
+and either reduced operator.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..model.parameters import check_u_star
+
+Jacobian = Callable[[float], np.ndarray]
+
+
+def growth_rate(jacobian: Jacobian, u_star: float) -> float:
+    """Largest real part of the spectrum of A(U*)."""
+    return float(np.linalg.eigvals(jacobian(u_star)).real.max())
+
+
+@dataclass(frozen=True)
+class FlutterPoint:
+    u_star: float
+    omega: float          # flutter frequency |Im lambda| per unit tau
+
+
+def flutter_boundary(jacobian: Jacobian, u_min: float = 4.0, u_max: float = 10.0,
+                     step: float = 0.01, xtol: float = 1e-10) -> FlutterPoint | None:
+    """Lowest U* in [u_min, u_max] where max Re eig A(U*) crosses zero from below.
+
+    Brackets the crossing by a scan of ``step`` and refines it with Brent's method to
+    ``xtol`` (MODEL.md section 4). Returns None if no crossing lies in the range.
+    """
+    u_min, u_max = check_u_star(u_min), check_u_star(u_max)
+    if not u_max > u_min or not step > 0:
+        raise ValueError("need u_max > u_min and step > 0")
+    grid = np.linspace(u_min, u_max, int(round((u_max - u_min) / step)) + 1)
+    rates = np.array([growth_rate(jacobian, u) for u in grid])
+    up = np.nonzero((rates[:-1] < 0.0) & (rates[1:] >= 0.0))[0]
+    if up.size == 0:
+        return None
+    lo, hi = grid[up[0]], grid[up[0] + 1]
+    u_f = brentq(lambda u: growth_rate(jacobian, u), lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
+    lam = np.linalg.eigvals(jacobian(u_f))
+    crit = lam[np.argmax(lam.real)]
+    return FlutterPoint(u_star=float(u_f), omega=float(abs(crit.imag)))
+
+
+def follow_branch(jacobian: Jacobian, u_start: float, lam_start: complex,
+                  targets: Sequence[float], max_step: float = 0.005) -> np.ndarray:
+    """Follow one eigenvalue in U* from (u_start, lam_start) to each target U*.
+
+    Continuation in steps of at most ``max_step``, taking the nearest eigenvalue at each
+    step (MODEL.md section 4); returns the complex eigenvalue at every target, in the
+    order given. Targets on either side of ``u_start`` are reached by separate sweeps.
+    """
+    targets = [check_u_star(u) for u in targets]
+    out = np.empty(len(targets), dtype=complex)
+    for side in (1.0, -1.0):
+        idx = [i for i, u in enumerate(targets) if (u - u_start) * side >= 0.0]
+        idx.sort(key=lambda i: abs(targets[i] - u_start))
+        u, lam = u_start, complex(lam_start)
+        for i in idx:
+            n = max(1, int(np.ceil(abs(targets[i] - u) / max_step - 1e-9)))
+            for uu in np.linspace(u, targets[i], n + 1)[1:]:
+                eig = np.linalg.eigvals(jacobian(uu))
+                lam = eig[np.argmin(np.abs(eig - lam))]
+            u = targets[i]
+            out[i] = lam
+    return out
+
+
+def critical_eigenvalue(a: np.ndarray) -> complex:
+    """The least-stable eigenvalue with positive imaginary part (the flutter pair)."""
+    lam = np.linalg.eigvals(a)
+    lam = lam[lam.imag > 0]
+    return complex(lam[np.argmax(lam.real)])

@@ -1,0 +1,4 @@
+"""Time marching and limit-cycle measurement (paper Section 4)."""
+from .heun import integrate
+
+__all__ = ["integrate"]

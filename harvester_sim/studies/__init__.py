@@ -1,0 +1,1 @@
+"""Studies: sweeps and tables built on the model, the march and the reduction."""

@@ -1,0 +1,24 @@
+"""tab:flutter: the flutter boundary against load resistance for both mountings."""
+from __future__ import annotations
+
+from functools import partial
+
+from ..linear import flutter_boundary
+from ..model import BASELINE, Harvester, jacobian
+from ..paper_values import Printed, load
+
+
+def flutter_table() -> dict:
+    """Every cell of tab:flutter computed, beside the paper's printed value."""
+    paper = load()["tab:flutter"]
+    rs = [float(r) for r in paper["r"]]
+    rows = []
+    for prow in paper["rows"]:
+        for r, printed in zip(rs, prow["u_star_flutter"]):
+            h = Harvester(prow["mounting"], float(prow["chi"]), r)
+            u_f = flutter_boundary(partial(jacobian, harvester=h)).u_star
+            rows.append({"mounting": h.mounting, "chi": h.chi, "r": r, "u_star_flutter": u_f,
+                         "paper": printed, "agrees": Printed(printed).agrees(u_f)})
+    baseline = flutter_boundary(partial(jacobian, harvester=BASELINE)).u_star
+    return {"rows": rows, "baseline": baseline,
+            "paper_baseline": load()["text"]["baseline_flutter"]["value"]}
