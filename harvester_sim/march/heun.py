@@ -1,12 +1,16 @@
 """Heun's explicit second-order Runge-Kutta march with a fixed step (paper Section 4).
 
-Reference implementation (numpy); the API is what every caller uses.
+:func:`integrate_reference` is the plain numpy transcription (two residuals per step),
+kept as the reference the fast path is checked against. :func:`integrate` and
+:func:`integrate_batch` march with the compiled kernel of :mod:`.kernel` (numpy
+fallback without numba) and agree with the reference to rounding.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..model.system import PolynomialSystem
+from .kernel import advance, step_operators
 
 
 def heun_step(system: PolynomialSystem, x: np.ndarray, dt: float) -> np.ndarray:
@@ -16,19 +20,62 @@ def heun_step(system: PolynomialSystem, x: np.ndarray, dt: float) -> np.ndarray:
     return x + 0.5 * dt * (k1 + k2)
 
 
-def integrate(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: float = 0.05,
-              record_every: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """March ``n_steps`` Heun steps of ``dt`` from ``x0`` (system coordinates).
+def _check(n_steps, dt, record_every):
+    if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
+        raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
+    if isinstance(record_every, bool) or int(record_every) != record_every or record_every < 1:
+        raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+    return int(n_steps), float(dt), int(record_every)
 
-    Returns ``(x_end, samples)``, with ``samples[i]`` the state after
-    ``(i + 1) * record_every`` steps (shape (n_steps // record_every, n)).
-    """
-    if n_steps < 0 or record_every < 1:
-        raise ValueError("n_steps must be >= 0 and record_every >= 1")
+
+def _state(x0, shape, what="x0"):
     x = np.array(x0, dtype=float)
+    if x.shape != shape:
+        raise ValueError(f"{what} must have shape {shape}, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{what} must be finite")
+    return x
+
+
+def integrate_reference(system: PolynomialSystem, x0: np.ndarray, n_steps: int,
+                        dt: float = 0.05, record_every: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The reference march: ``n_steps`` Heun steps by :func:`heun_step` (numpy, slow)."""
+    n_steps, dt, record_every = _check(n_steps, dt, record_every)
+    x = _state(x0, (system.n,))
     samples = np.empty((n_steps // record_every,) + x.shape)
     for i in range(n_steps):
         x = heun_step(system, x, dt)
         if (i + 1) % record_every == 0:
             samples[(i + 1) // record_every - 1] = x
+    return x, samples
+
+
+def integrate(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: float = 0.05,
+              record_every: int = 1, *, backend: str | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """March ``n_steps`` Heun steps of ``dt`` from ``x0`` (system coordinates).
+
+    Returns ``(x_end, samples)``, with ``samples[i]`` the state after
+    ``(i + 1) * record_every`` steps (shape (n_steps // record_every, n)).
+    ``backend``: None (numba when installed), "numba" or "numpy".
+    """
+    x_end, samples = integrate_batch([system], np.asarray(x0, dtype=float)[None], n_steps, dt,
+                                     record_every, backend=backend)
+    return x_end[0], samples[:, 0]
+
+
+def integrate_batch(systems: list[PolynomialSystem], x0: np.ndarray, n_steps: int,
+                    dt: float = 0.05, record_every: int = 1, *, backend: str | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """March a batch of cases (different U*, chi, r, mounting; equal state dimension n).
+
+    ``x0`` is (b, n). Returns ``(x_end (b, n), samples (n_steps // record_every, b, n))``.
+    """
+    n_steps, dt, record_every = _check(n_steps, dt, record_every)
+    systems = list(systems)
+    ops = step_operators(systems, dt)
+    x = _state(x0, (len(systems), ops.n))
+    _, samples = advance(ops, np.arange(len(systems)), x, n_steps, record_every, backend)
     return x, samples

@@ -1,0 +1,122 @@
+"""lco: limit cycles by the block march or by shooting, NFOM or NROM (issues 3, 4, 8).
+
+The NROM (``--model nrom``, harvester_sim.reduction.nrom) and shooting
+(``--method shooting``, harvester_sim.orbits.lco_shooting) are imported only when asked
+for; ``--compare`` adds the NROM's per-cent errors against the NFOM at the same point.
+"""
+from __future__ import annotations
+
+import re
+
+from ..common import Progress, add_case_arguments, add_json, emit, harvester_from
+
+# error key -> LcoResult key of the quantity compared
+COMPARED = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
+            "mean_power": "mean_power", "period": "period"}
+
+
+def add_march_arguments(parser) -> None:
+    """The thresholds of the block march (paper Section 4), all with the paper's defaults."""
+    parser.add_argument("--dt", type=float, default=0.05, help="Heun step in tau")
+    parser.add_argument("--block-steps", type=int, default=20000, help="steps per block")
+    parser.add_argument("--tol", type=float, default=1e-3,
+                        help="relative change of the block max |alpha| for convergence")
+    parser.add_argument("--max-blocks", type=int, default=40, help="cap on the blocks")
+    parser.add_argument("--floor", type=float, default=1e-9, help="decay floor on |alpha|")
+
+
+def march_options(args) -> dict:
+    return {"dt": args.dt, "block_steps": args.block_steps, "tol": args.tol,
+            "max_blocks": args.max_blocks, "floor": args.floor}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("lco", help="limit cycle: amplitudes, period, mean power (Section 4)")
+    add_case_arguments(p, many_u=True)
+    p.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
+    p.add_argument("--treatment", choices=("reproject", "expand"), default="reproject",
+                   help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
+    p.add_argument("--basis", default="critical,second",
+                   help="NROM basis: comma list of critical, second, flap, electrical, full")
+    p.add_argument("--u-ref", type=float, default=7.0, help="NROM construction velocity")
+    p.add_argument("--compare", action="store_true",
+                   help="add the NROM errors in per cent against the NFOM (needs --model nrom)")
+    p.add_argument("--method", choices=("march", "shooting"), default="march")
+    add_march_arguments(p)
+    add_json(p)
+    p.set_defaults(func=run_lco)
+
+
+def _missing(what: str, exc: ImportError) -> ValueError:
+    return ValueError(f"{what} is not available in this installation ({exc})")
+
+
+def _systems(args, model: str):
+    from ...model import nfom
+    harvester = harvester_from(args)
+    if model == "nfom":
+        return [nfom(u, harvester=harvester) for u in args.u_star]
+    try:
+        from ...reduction import nrom
+    except ImportError as exc:
+        raise _missing("--model nrom (harvester_sim.reduction.nrom)", exc) from None
+    return [nrom(u, harvester, basis=args.basis, u_ref=args.u_ref, treatment=args.treatment)
+            for u in args.u_star]
+
+
+def _solve(args, systems) -> list[dict]:
+    if args.method == "shooting":
+        try:
+            from ...orbits import lco_shooting
+        except ImportError as exc:
+            raise _missing("--method shooting (harvester_sim.orbits.lco_shooting)", exc) from None
+        return [dict(lco_shooting(s)) for s in systems]
+    from ...march import find_lcos
+    progress = Progress("lco") if len(systems) > 1 else None
+    return [r.as_dict() for r in find_lcos(systems, progress=progress, **march_options(args))]
+
+
+def relative_errors(nrom_case: dict, nfom_case: dict) -> dict:
+    """NROM - NFOM in per cent of the NFOM, for each quantity of tab:romfom (and the period);
+    None where either model has no value."""
+    out = {}
+    for name, key in COMPARED.items():
+        a, b = nrom_case.get(key), nfom_case.get(key)
+        out[name] = None if a is None or b is None or b == 0 else 100.0 * (a - b) / b
+    return out
+
+
+def run_lco(args) -> int:
+    if args.compare and args.model != "nrom":
+        raise ValueError("--compare needs --model nrom (it compares the NROM with the NFOM)")
+    cases = _solve(args, _systems(args, args.model))
+    for u, case in zip(args.u_star, cases):
+        case.setdefault("u_star", u)
+    if args.compare:
+        for case, ref in zip(cases, _solve(args, _systems(args, "nfom"))):
+            case["errors"] = relative_errors(case, ref)
+            case["nfom"] = ref
+    payload = cases[0] if len(cases) == 1 else {"cases": cases}
+
+    def fmt(value, spec):
+        width = re.match(r"\+?(\d*)", spec).group(1)
+        return f"{value:{spec}}" if value is not None else f"{'--':>{width or 2}}"
+
+    def text():
+        head = (f"{'U*':>6} {'status':>11} {'blocks':>6} {'alpha deg':>9} {'xi':>8} "
+                f"{'delta deg':>9} {'v':>8} {'period':>8} {'omega':>8} {'<p>':>10} "
+                f"{'<p> ref':>10} {'growth':>10}")
+        lines = [f"{args.model.upper()} limit cycles ({args.method}), mounting {args.mounting}, "
+                 f"chi = {args.chi:g}, r = {args.r:g}", head]
+        for c in cases:
+            lines.append(f"{c['u_star']:6.2f} {c['status']:>11} {fmt(c.get('blocks'), '6d')} "
+                         f"{fmt(c['alpha_deg'], '9.4f')} {fmt(c['xi'], '8.5f')} "
+                         f"{fmt(c['delta_deg'], '9.4f')} {fmt(c['v'], '8.5f')} "
+                         f"{fmt(c['period'], '8.3f')} {fmt(c['omega'], '8.5f')} "
+                         f"{fmt(c['mean_power'], '10.4e')} {fmt(c['mean_power_ref'], '10.4e')} "
+                         f"{fmt(c['growth_rate'], '10.3e')}")
+            if "errors" in c:
+                lines.append("       errors vs NFOM [%]: " + ", ".join(
+                    f"{k} {fmt(v, '+.2f')}" for k, v in c["errors"].items()))
+        return "\n".join(lines)
+    return emit(args, payload, text)

@@ -1,0 +1,228 @@
+"""The batched Heun kernel: many cases of x' = A x + g s(p x), one block of steps each.
+
+Heun's step (paper Section 4) on this structure folds into precomputed operators, so a
+step costs one dense matvec instead of two residuals:
+
+    y1 = p x,                         s1 = s(y1)
+    y2 = (p + dt p A) x + dt p g s1,  s2 = s(y2)          (= p (x + dt F(x)))
+    x+ = Phi x + G1 s1 + G2 s2,       Phi = I + dt A + dt^2/2 A^2,
+                                      G1 = dt/2 (I + dt A) g,  G2 = dt/2 g
+
+The scalars the next step needs first (p x+, (p + dt p A) x+ and the pitch alpha+) are
+linear in (x, s1, s2) too, so they are extra rows of the same matvec: the march carries an
+extended vector X = (x, p x, (p + dt p A) x, alpha) and a step is
+
+    X+ = M x + H1 s1 + H2 s2,    M = [Phi; p Phi; py Phi; watch Phi], H = likewise,
+
+one vectorised sweep with no scalar dot-product chain on the critical path. This is
+algebraically the reference step of :mod:`.heun`; the two differ by rounding only
+(test_march checks 1e-12). Cases are independent, so the compiled kernel marches them one
+after the other, each with its operators resident in L1; the numpy fallback (numba
+missing, or ``backend="numpy"``) vectorises the same step over the batch axis instead.
+Springs are padded to a common count and power set with zero coefficients, and X to a
+whole number of SIMD lanes with zero rows, which adds exact zeros only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.system import ALPHA, PolynomialSystem
+
+try:
+    from numba import njit
+except ImportError:  # the numpy fallback keeps everything working, only slower
+    njit = None
+
+HAVE_NUMBA = njit is not None
+_LANES = 4  # state padded with exact zeros to a multiple of this (one AVX2 vector)
+BACKENDS = ("numba", "numpy")
+
+
+def check_backend(backend: str | None) -> str:
+    """Resolve ``backend`` (None = numba when installed, else numpy)."""
+    if backend is None:
+        return "numba" if HAVE_NUMBA else "numpy"
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "numba" and not HAVE_NUMBA:
+        raise ValueError("backend 'numba' requested but numba is not installed")
+    return backend
+
+
+@dataclass(frozen=True)
+class StepOperators:
+    """Heun step operators of ``b`` cases on the extended vector X, stacked on axis 0.
+
+    m_t (b, n, w) is M transposed (row j: the column of x_j); h1, h2 (b, k, w) are H1, H2
+    transposed; pg (b, k, k) = dt p g; coeffs (b, k, J) over ``powers`` (J,); ``lift``
+    (b, w, n) maps a state to its X. In X, x sits at [0:n], p x at [n:n+k], py x at
+    [n+k:n+2k] and alpha at ``n + 2k``; the rest is zero padding.
+    """
+
+    m_t: np.ndarray
+    h1: np.ndarray
+    h2: np.ndarray
+    pg: np.ndarray
+    coeffs: np.ndarray
+    powers: np.ndarray
+    lift: np.ndarray
+    dt: float
+    n: int
+
+    @property
+    def size(self) -> int:
+        return self.m_t.shape[0]
+
+    @property
+    def springs(self) -> int:
+        return self.pg.shape[1]
+
+    def extend(self, cases: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """X of the states ``x`` (len(cases), n)."""
+        return np.einsum("cwn,cn->cw", self.lift[cases], x)
+
+
+def step_operators(systems: list[PolynomialSystem], dt: float) -> StepOperators:
+    """Stack the step operators of ``systems`` (equal state dimension n) for step ``dt``."""
+    if not systems:
+        raise ValueError("need at least one system")
+    n = systems[0].n
+    if any(s.n != n for s in systems):
+        raise ValueError(f"all systems of a batch need the same state dimension, "
+                         f"got {sorted({s.n for s in systems})}")
+    powers = sorted({pw for s in systems for pw in s.powers})
+    k = max(s.g.shape[1] for s in systems)
+    b = len(systems)
+    w = -(-(n + 2 * k + 1) // _LANES) * _LANES
+    m_t = np.zeros((b, n, w))
+    h1 = np.zeros((b, k, w))
+    h2 = np.zeros((b, k, w))
+    pg = np.zeros((b, k, k))
+    coeffs = np.zeros((b, k, len(powers)))
+    lift = np.zeros((b, w, n))
+    eye = np.eye(n)
+    for c, s in enumerate(systems):
+        a, kc = s.a, s.g.shape[1]
+        p = np.zeros((k, n))
+        p[:kc] = s.p
+        rows = np.zeros((w, n))  # X = rows @ x
+        rows[:n] = eye
+        rows[n:n + k] = p
+        rows[n + k:n + 2 * k] = p + dt * (p @ a)
+        rows[n + 2 * k] = eye[ALPHA] if s.basis is None else s.basis[ALPHA]
+        g = np.zeros((n, k))
+        g[:, :kc] = s.g
+        m_t[c] = (rows @ (eye + dt * a + (0.5 * dt * dt) * (a @ a))).T
+        h1[c] = (rows @ (0.5 * dt * (g + dt * (a @ g)))).T
+        h2[c] = (rows @ (0.5 * dt * g)).T
+        pg[c] = dt * (p @ g)
+        for j, pw in enumerate(s.powers):
+            coeffs[c, :kc, powers.index(pw)] = s.coeffs[:, j]
+        lift[c] = rows
+    return StepOperators(m_t, h1, h2, pg, coeffs, np.array(powers, dtype=np.int64), lift,
+                         float(dt), n)
+
+
+def advance(ops: StepOperators, cases: np.ndarray, x: np.ndarray, n_steps: int,
+            record_every: int = 0, backend: str | None = None):
+    """March cases ``cases`` (indices into ``ops``) ``n_steps`` steps, in place in ``x`` (b, n).
+
+    Returns ``(peaks, samples)``: peaks (len(cases),) the largest |alpha| over the steps,
+    samples (n_steps // record_every, len(cases), n) the states after every
+    ``record_every`` steps (empty when ``record_every`` is 0).
+    """
+    cases = np.ascontiguousarray(cases, dtype=np.int64)
+    m = n_steps // record_every if record_every else 0
+    samples = np.empty((m, cases.size, ops.n))
+    peaks = np.zeros(cases.size)
+    every = record_every if record_every else n_steps + 1
+    big_x = ops.extend(cases, x[cases])
+    if check_backend(backend) == "numba":
+        _advance_compiled(ops.m_t, ops.h1, ops.h2, ops.pg, ops.coeffs, ops.powers, cases,
+                          big_x, n_steps, every, samples, peaks)
+    else:
+        _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks)
+    x[cases] = big_x[:, :ops.n]
+    return peaks, samples
+
+
+def _springs_numpy(y, coeffs, powers):
+    out = np.zeros_like(y)
+    for j, pw in enumerate(powers):
+        out = out + coeffs[..., j] * y ** int(pw)
+    return out
+
+
+def _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks):
+    n, k = ops.n, ops.springs
+    m_t, h1, h2 = ops.m_t[cases], ops.h1[cases], ops.h2[cases]
+    pg, coeffs = ops.pg[cases], ops.coeffs[cases]
+    xx = big_x
+    for step in range(n_steps):
+        s1 = _springs_numpy(xx[:, n:n + k], coeffs, ops.powers)
+        s2 = _springs_numpy(xx[:, n + k:n + 2 * k] + np.einsum("bkl,bl->bk", pg, s1),
+                            coeffs, ops.powers)
+        xx = (np.einsum("bjw,bj->bw", m_t, xx[:, :n]) + np.einsum("bkw,bk->bw", h1, s1)
+              + np.einsum("bkw,bk->bw", h2, s2))
+        np.maximum(peaks, np.abs(xx[:, n + 2 * k]), out=peaks)
+        if (step + 1) % every == 0:
+            samples[(step + 1) // every - 1] = xx[:, :n]
+    big_x[:] = xx
+
+
+def _advance_loops(m_t, h1, h2, pg, coeffs, powers, cases, big_x, n_steps, every, samples,
+                   peaks):
+    n = m_t.shape[1]
+    w = m_t.shape[2]
+    k = pg.shape[1]
+    npow = powers.shape[0]
+    xc = np.empty(w)
+    xn = np.empty(w)
+    s1 = np.empty(k)
+    s2 = np.empty(k)
+    for ci in range(cases.shape[0]):
+        c = cases[ci]
+        for i in range(w):
+            xc[i] = big_x[ci, i]
+        peak = 0.0
+        for step in range(n_steps):
+            for a in range(k):
+                y = xc[n + a]
+                s = 0.0
+                for j in range(npow):
+                    s += coeffs[c, a, j] * y ** powers[j]
+                s1[a] = s
+            for a in range(k):
+                y = xc[n + k + a]
+                for b in range(k):
+                    y += pg[c, a, b] * s1[b]
+                s = 0.0
+                for j in range(npow):
+                    s += coeffs[c, a, j] * y ** powers[j]
+                s2[a] = s
+            for i in range(w):
+                xn[i] = 0.0
+            for j in range(n):
+                xj = xc[j]
+                for i in range(w):
+                    xn[i] += m_t[c, j, i] * xj
+            for a in range(k):
+                for i in range(w):
+                    xn[i] += h1[c, a, i] * s1[a] + h2[c, a, i] * s2[a]
+            for i in range(w):
+                xc[i] = xn[i]
+            alpha = abs(xc[n + 2 * k])
+            if alpha > peak:
+                peak = alpha
+            if (step + 1) % every == 0:
+                r = (step + 1) // every - 1
+                for i in range(n):
+                    samples[r, ci, i] = xc[i]
+        for i in range(w):
+            big_x[ci, i] = xc[i]
+        peaks[ci] = peak
+
+
+_advance_compiled = njit(cache=True, nogil=True)(_advance_loops) if HAVE_NUMBA else None

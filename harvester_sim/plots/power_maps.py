@@ -1,0 +1,45 @@
+"""Fig. B: mean harvested power over the (chi, r) plane at U* = 7, plunge (left) and
+pitch (right), on the common reference P/(m b^2 omega_alpha^3); cells without a
+converged limit cycle are masked grey."""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.ticker import NullFormatter
+
+from .style import figure
+
+
+def _edges(x: np.ndarray, log: bool) -> np.ndarray:
+    """Cell edges half-way between the grid values (in log for r)."""
+    x = np.log10(x) if log else np.asarray(x, dtype=float)
+    if x.size == 1:
+        mid = np.array([x[0] - 0.5, x[0] + 0.5]) if log else np.array([x[0] * 0.5, x[0] * 1.5])
+    else:
+        inner = 0.5 * (x[1:] + x[:-1])
+        mid = np.concatenate([[2 * x[0] - inner[0]], inner, [2 * x[-1] - inner[-1]]])
+    return 10.0 ** mid if log else mid
+
+
+def fig_b(data: dict):
+    """``data``: {"u_star", "maps": [{"mounting", "chi" (nc,), "r" (nr,), "power_ref"
+    (nc, nr), NaN where masked, "optimum": {"chi", "r", "power_ref"} or None}]}."""
+    fig, axes = figure(len(data["maps"]), height=4.2)
+    cmap = colormaps["viridis"].copy()
+    cmap.set_bad("lightgrey")
+    for ax, m in zip(axes, data["maps"]):
+        chi, r = np.asarray(m["chi"], float), np.asarray(m["r"], float)
+        power = np.ma.masked_invalid(np.asarray(m["power_ref"], float))
+        mesh = ax.pcolormesh(_edges(r, True), _edges(chi, False), power, cmap=cmap,
+                             shading="flat", gid=f"{m['mounting']} power")
+        fig.colorbar(mesh, ax=ax, label="⟨p⟩ on the common reference")
+        opt = m.get("optimum")
+        if opt:
+            ax.plot([opt["r"]], [opt["chi"]], marker="*", color="white", markersize=12,
+                    markeredgecolor="black", linestyle="none", gid=f"{m['mounting']} optimum")
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel("load resistance r")
+        ax.set_ylabel("coupling χ")
+        ax.set_title(f"{m['mounting']} mounting, U* = {data['u_star']:g}")
+    return fig

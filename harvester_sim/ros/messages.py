@@ -1,0 +1,115 @@
+"""Message builders of the node: numpy states and dicts to the standard ROS 2 messages.
+
+Only standard interfaces (no custom .msg): std_msgs, sensor_msgs, diagnostic_msgs,
+rosgraph_msgs, rcl_interfaces. Every stamp is simulated time.
+"""
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from ..model.system import ALPHA, DELTA, DELTA_DOT, FULL_STATE_NAMES, V, XI, XI_DOT
+
+JOINTS = ("plunge", "pitch", "flap")
+LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
+          "error": DiagnosticStatus.ERROR}
+
+
+def sim_ns(sim_time_s: float) -> int:
+    return round(1e9 * sim_time_s)
+
+
+def stamp(sim_time_s: float) -> Time:
+    ns = sim_ns(sim_time_s)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def float64(value: float) -> Float64:
+    return Float64(data=float(value))
+
+
+def joint_states(x_full, sim_time_s: float) -> JointState:
+    """plunge, pitch, flap: positions (xi, alpha [rad], delta [rad]) and their tau-rates."""
+    msg = JointState(name=list(JOINTS))
+    msg.header.stamp = stamp(sim_time_s)
+    msg.position = [float(v) for v in x_full[XI:DELTA + 1]]
+    msg.velocity = [float(v) for v in x_full[XI_DOT:DELTA_DOT + 1]]
+    return msg
+
+
+def state(x_full, z, tau: float, sim_time_s: float) -> JointState:
+    """The 15 full states, then z1..zq of a reduced model; effort = [tau]."""
+    names = list(FULL_STATE_NAMES)
+    values = [float(v) for v in x_full]
+    if z is not None:
+        names += [f"z{i + 1}" for i in range(len(z))]
+        values += [float(v) for v in z]
+    msg = JointState(name=names, position=values, effort=[float(tau)])
+    msg.header.stamp = stamp(sim_time_s)
+    return msg
+
+
+def voltage(x_full) -> Float64:
+    return float64(x_full[V])
+
+
+def power(x_full, chi: float, r: float) -> Float64:
+    """Instantaneous harvested power chi v^2 / r (the integrand of Eq. (power))."""
+    return float64(chi * x_full[V] ** 2 / r)
+
+
+def _text(value) -> str:
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def status(name: str, level: str, message: str, values: dict, hardware_id: str = "") -> DiagnosticStatus:
+    return DiagnosticStatus(level=LEVELS[level], name=name, message=message,
+                            hardware_id=hardware_id,
+                            values=[KeyValue(key=str(k), value=_text(v)) for k, v in values.items()])
+
+
+LCO_KEYS = ("alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
+            "mean_power_ref")
+
+
+def lco(estimate: dict | None, case: dict, hardware_id: str = "") -> DiagnosticStatus:
+    """The running limit-cycle estimate: amplitudes, period, omega (per unit tau), mean
+    power, settled; ``case`` (u_star, chi, r, mounting, tau) says what it belongs to."""
+    if estimate is None:
+        return status("lco", "warn", "no whole cycle yet", {"settled": False, **case}, hardware_id)
+    values = {k: float(estimate[k]) for k in LCO_KEYS if estimate.get(k) is not None}
+    values["settled"] = bool(estimate["settled"])
+    level, text = ("ok", "settled") if estimate["settled"] else ("warn", "not settled")
+    return status("lco", level, text, {**values, **case}, hardware_id)
+
+
+def diagnostics(statuses, sim_time_s: float) -> DiagnosticArray:
+    msg = DiagnosticArray(status=list(statuses))
+    msg.header.stamp = stamp(sim_time_s)
+    return msg
+
+
+def clock(sim_time_s: float) -> Clock:
+    return Clock(clock=stamp(sim_time_s))
+
+
+def parameter_event(node: str, values: dict, sim_time_s: float, new: bool = False) -> ParameterEvent:
+    """An accepted change (or, with ``new``, the initial values), stamped with simulated time."""
+    params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+    msg = ParameterEvent(stamp=stamp(sim_time_s), node=node)
+    if new:
+        msg.new_parameters = params
+    else:
+        msg.changed_parameters = params
+    return msg

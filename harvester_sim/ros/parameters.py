@@ -1,0 +1,124 @@
+"""The node's parameters: one table of names, defaults, ranges and descriptions.
+
+The table drives the ROS declarations (descriptors with ranges and descriptions, so
+``ros2 param describe`` is useful), the defaults of config/harvester_sim.yaml and the
+validation of a change. ``check`` is ROS-free: it returns the reason a value is refused,
+or None; rclpy adds its own type and range checks before the node's callback runs.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from ..model.parameters import MOUNTINGS
+
+MODELS = ("nfom", "nrom", "both")
+TREATMENTS = ("reproject", "expand")
+DEFAULT_OMEGA_ALPHA = 10.0
+"""Pitch natural frequency omega_alpha [rad/s] of the default wing (1.59 Hz): with
+U* = 7 the flutter cycle (omega0 = 0.0845 per unit tau) is at 0.94 Hz of wall time."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One parameter: default (its type is the parameter type), closed range, choices."""
+
+    name: str
+    default: object
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    constraints: str = ""
+
+    def check(self, value) -> str | None:
+        """Why ``value`` is refused, or None when it is acceptable."""
+        kind = type(self.default)
+        if kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                return f"{self.name} must be a double, got {type(value).__name__} {value!r}"
+            if not math.isfinite(value):
+                return f"{self.name} must be finite, got {value!r}"
+            if not self.low <= value <= self.high:
+                return f"{self.name} must lie in [{self.low:g}, {self.high:g}], got {value!r}"
+        elif not isinstance(value, kind):
+            return f"{self.name} must be a {kind.__name__}, got {type(value).__name__} {value!r}"
+        elif self.choices and value not in self.choices:
+            return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+        return None
+
+
+def default_log_path() -> str:
+    """runs/harvester_sim-<UTC time stamp>.mcap, relative to the working directory."""
+    return time.strftime("runs/harvester_sim-%Y%m%dT%H%M%SZ.mcap", time.gmtime())
+
+
+PARAMETERS: tuple[Spec, ...] = (
+    Spec("model", "nfom", "model marched: nfom (15 states, Eq. (fom)), nrom (Eq. (reduced)) or "
+         "both in lockstep from the same state, publishing under nfom/ and nrom/",
+         choices=MODELS, read_only=True),
+    Spec("u_star", 7.0, "reduced velocity U* = U/(b omega_alpha); a change continues from the "
+         "current state", 1.0, 20.0),
+    Spec("chi", 0.2, "transducer coupling chi (Eq. (groups)); a change rebuilds the model, "
+         "keeps the state and the voltage", 0.0, 5.0),
+    Spec("r", 1.0, "dimensionless load resistance r = R C_p omega_alpha (Eq. (circuit)); a "
+         "change continues from the current state", 1e-3, 1e3),
+    Spec("mounting", "plunge", "degree of freedom carrying the transducer; a change rebuilds "
+         "the model, keeps the mechanical state and sets the voltage to 0",
+         choices=MOUNTINGS),
+    Spec("treatment", "reproject", "NROM velocity treatment: reproject (Eq. (areproj)) or "
+         "expand (Eq. (aexp))", choices=TREATMENTS),
+    Spec("basis", "critical,second", "NROM basis, comma list of mode sets",
+         constraints="comma list of critical, second, flap, electrical, full"),
+    Spec("u_ref", 7.0, "NROM construction point U*_ref (the basis comes from A(U*_ref))",
+         1.0, 20.0),
+    Spec("dt", 0.05, "Heun step in tau = U t / b (the paper's 0.05)", 1e-3, 0.5),
+    Spec("omega_alpha", DEFAULT_OMEGA_ALPHA, "pitch natural frequency omega_alpha [rad/s]: "
+         "tau = U* omega_alpha t maps the model to wall-clock seconds", 0.01, 1e4),
+    Spec("real_time_factor", 1.0, "simulated seconds per wall second (1 = real time); "
+         "0 = as fast as possible", 0.0, 1000.0),
+    Spec("sample_rate", 50.0, "publications per simulated second [Hz] of voltage, power, "
+         "joint_states and state", 0.1, 1000.0),
+    Spec("divergence_bound", 100.0, "the march stops with an error when any state exceeds "
+         "this magnitude or is not finite; ~/reset recovers", 1e-6, 1e6),
+    Spec("start_paused", False, "start with the march paused (resume with ~/pause false)",
+         read_only=True),
+    Spec("log_path", "", "MCAP log of the run (default runs/harvester_sim-<UTC>.mcap); empty "
+         "disables logging; read-only so nobody can redirect the node's writes",
+         read_only=True),
+)
+BY_NAME = {spec.name: spec for spec in PARAMETERS}
+MODEL_KEYS = ("model", "u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref", "dt",
+              "omega_alpha", "divergence_bound")
+"""The parameters the march itself reads (the rest belong to the node)."""
+
+
+def defaults() -> dict:
+    values = {spec.name: spec.default for spec in PARAMETERS}
+    values["log_path"] = default_log_path()
+    return values
+
+
+def check(name: str, value) -> str | None:
+    """Why ``name := value`` is refused (unknown, read-only excluded), or None."""
+    spec = BY_NAME.get(name)
+    if spec is None:
+        return f"unknown parameter {name!r}"
+    return spec.check(value)
+
+
+def descriptor(spec: Spec):
+    """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description)."""
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+
+    kind = {float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+            bool: ParameterType.PARAMETER_BOOL}[type(spec.default)]
+    constraints = spec.constraints or (f"one of {', '.join(spec.choices)}" if spec.choices else "")
+    desc = ParameterDescriptor(name=spec.name, type=kind, description=spec.description,
+                               additional_constraints=constraints, read_only=spec.read_only)
+    if kind == ParameterType.PARAMETER_DOUBLE:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                        to_value=float(spec.high), step=0.0)]
+    return desc
