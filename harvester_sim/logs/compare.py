@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ..model.system import ALPHA, V
+from ..model.system import ALPHA, DELTA, V
 
 TOL = 1e-3              # the paper's 0.1 % criterion
 MIN_CYCLES = 3          # successive-cycle comparisons needed to call a segment settled
@@ -26,9 +26,10 @@ CASE_KEYS = ("u_star", "r", "chi", "mounting")
 ERROR_KEYS = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
               "mean_power": "mean_power", "period": "period"}
 NFOM_KEYS = ("alpha_deg", "xi", "delta_deg", "v", "mean_power", "period")
-# parameters that do not change the physics: a change of these does not start a segment
-NOT_PHYSICS = {"log_path", "real_time_factor", "publish_rate", "use_sim_time", "paused",
-               "publish_state", "diagnostics_period"}
+# the parameters that define the marched systems: a change of any starts a segment (the
+# node's pacing, sampling and logging parameters do not)
+PHYSICS = ("model", "u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref", "dt",
+           "omega_alpha")
 # ParameterValue.type -> field (rcl_interfaces/msg/ParameterType)
 _VALUE_FIELD = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
                 5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
@@ -64,8 +65,7 @@ def segments_of(timeline) -> list[dict]:
     params: dict = {}
     for t, changes in sorted(timeline, key=lambda e: e[0]):
         new = {**params, **changes}
-        physics_changed = any(new.get(k) != params.get(k) for k in changes
-                              if k not in NOT_PHYSICS)
+        physics_changed = any(new.get(k) != params.get(k) for k in changes if k in PHYSICS)
         if not out or physics_changed:
             if out:
                 out[-1]["end_ns"] = t
@@ -288,12 +288,12 @@ def plot(result: dict, path) -> None:
     settled = [s for s in segs if s["_series"]["nfom"]["window"] is not None
                and s["_series"]["nrom"]["window"] is not None]
     fig, axes = figure(2, height=9.0, nrows=4)
-    quantities = ((ALPHA, "pitch α [deg]", math.degrees), (2, "flap δ [deg]", math.degrees),
-                  (V, "voltage v", float))
+    quantities = ((ALPHA, "pitch α [deg]", 180 / math.pi), (DELTA, "flap δ [deg]", 180 / math.pi),
+                  (V, "voltage v", 1.0))
     rom_style = {"color": "tab:blue", "linewidth": 1.0, "linestyle": "--"}
     for col, (title, seg) in enumerate((("growth", segs[0]),
                                         ("settled", settled[-1] if settled else None))):
-        for row, (k, label, conv) in enumerate(quantities):
+        for row, (k, label, scale) in enumerate(quantities):
             ax = axes[2 * row + col]
             ax.set_ylabel(label)
             if seg is None:
@@ -302,17 +302,12 @@ def plot(result: dict, path) -> None:
                 series = seg["_series"][model]
                 if series["x"].shape[0] == 0 or series["x"].shape[1] <= k:
                     continue
+                tau = series["tau"]
                 if title == "growth":
-                    tau = series["tau"]
                     win = tau <= tau[0] + min(WINDOW_TAU, tau[-1] - tau[0])
-                else:
-                    w = series["window"]
-                    tau_w = series["tau"][w]
-                    win = np.zeros(series["tau"].size, bool)
-                    idx = np.arange(series["tau"].size)[w]
-                    win[idx[tau_w >= tau_w[-1] - 3 * (seg[model if model == 'nrom' else 'nfom']
-                                                      ["period"] or 0)]] = True
-                ax.plot(series["tau"][win], np.vectorize(conv)(series["x"][win, k]),
+                else:                         # the last three cycles of the segment
+                    win = tau >= tau[-1] - 3 * (seg["nfom"]["period"] or seg["nrom"]["period"])
+                ax.plot(tau[win], scale * series["x"][win, k],
                         label=model.upper(), **style)
             if row == 0:
                 ax.set_title(f"{title}, U* = {seg['u_star']:g}")

@@ -36,7 +36,7 @@ except ImportError:  # the numpy fallback keeps everything working, only slower
     njit = None
 
 HAVE_NUMBA = njit is not None
-_LANES = 4  # state padded with exact zeros to a multiple of this (one AVX2 vector)
+_LANES = 4  # X padded with zero rows to a multiple of this (one AVX2 vector of doubles)
 BACKENDS = ("numba", "numpy")
 
 
@@ -226,3 +226,12 @@ def _advance_loops(m_t, h1, h2, pg, coeffs, powers, cases, big_x, n_steps, every
 
 
 _advance_compiled = njit(cache=True, nogil=True)(_advance_loops) if HAVE_NUMBA else None
+
+
+def warm_up() -> None:
+    """Compile (or load from the numba cache) the kernel now, e.g. before forking workers,
+    so that they inherit it instead of each loading it again."""
+    if HAVE_NUMBA:
+        from ..model import nfom
+        ops = step_operators([nfom(7.0)], 0.05)
+        advance(ops, np.arange(1), np.zeros((1, ops.n)), 1)

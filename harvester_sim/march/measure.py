@@ -64,12 +64,13 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
         return None
     cycles = crossings.size - 1
     period = (crossings[-1] - crossings[0]) / cycles
-    window = (t >= crossings[0]) & (t <= crossings[-1])
-    xw, ref_w = x[window], ref[window]
-    amp = np.max(np.abs(xw), axis=0)
+    # samples with crossings[0] <= t <= crossings[-1] (t increases: a slice, no copy)
+    lo, hi = np.searchsorted(t, crossings[0], "left"), np.searchsorted(t, crossings[-1], "right")
+    tw, xw, ref_w = t[lo:hi], x[lo:hi], ref[lo:hi]
+    amp = np.maximum(xw.max(axis=0), -xw.min(axis=0))
 
     # per-cycle (upper) pitch peaks and cycle lengths, for the period-two test
-    starts = np.searchsorted(t[window], crossings[:-1])
+    starts = np.searchsorted(tw, crossings[:-1])
     peaks = np.maximum.reduceat(xw[:, ALPHA], starts)[:cycles]
     period_two = alternates(peaks, period_two_tol) or alternates(np.diff(crossings),
                                                                  period_two_tol)

@@ -25,7 +25,7 @@ from ..model.system import PolynomialSystem
 from . import floquet
 from .flow import STEP
 from .hopf import HopfPoint, hopf_point
-from .shooting import Orbit, ShootingError, newton, residual, solve
+from .shooting import Orbit, ShootingError, is_symmetric, newton, phase_normal, residual, solve
 
 Build = Callable[[float], PolynomialSystem]
 
@@ -128,25 +128,25 @@ class Continuation:
         J[:n, :n], J[:n, n], J[:n, n + 1] = parts[0], parts[1], rp
         J[n, :n] = c
         J[n + 1] = row
-        self._last = (system, parts[2], mode)
+        self._last = (system, parts, mode)
         return g, J
 
     def _orbit(self, y) -> Orbit:
-        """The Orbit at a converged y, from the last Jacobian evaluation."""
-        system, p1, mode = self._last
+        """The Orbit at a converged y, from the last Jacobian evaluation (made there)."""
+        system, (jx, _, p1), mode = self._last
         n = y.size - 2
+        x0, T = y[:n].copy(), float(y[n])
         if mode == "half":
-            return Orbit(system, y[:n].copy(), float(y[n]), True, monodromy=p1 @ p1,
-                         half_map=-p1, step=self.step)
-        x0, T = y[:n], float(y[n])
-        J = self._last_J[:n, :n] + np.eye(n)
-        return Orbit(system, x0.copy(), T, False, monodromy=J, step=self.step)
+            return Orbit(system, x0, T, True, monodromy=p1 @ p1, half_map=-p1, step=self.step)
+        return Orbit(system, x0, T, False, monodromy=jx + np.eye(n), step=self.step)
 
     def correct(self, y_pred, mode, c, x_ref, row, rhs, max_iter=10):
+        """Newton from ``y_pred`` on R = 0, the phase condition c.(x0 - x_ref) = 0 and the
+        constraint row.y = rhs (arclength, or a fixed parameter). Returns (y, J, iterations)."""
         fun = lambda y, jac: self._system(y, mode, c, x_ref, row, rhs, jac)
-        y, r, J, its = newton(fun, y_pred, tol=self.tol * max(1e-3, np.linalg.norm(y_pred[:-2])),
-                              max_iter=max_iter, scale=np.linalg.norm(y_pred[:-2]))
-        self._last_J = J
+        size = np.linalg.norm(y_pred[:-2])
+        y, _, J, its = newton(fun, y_pred, tol=self.tol * max(1e-3, size), max_iter=max_iter,
+                              scale=size)
         return y, J, its
 
     def tangent(self, J, w, t_prev):
@@ -174,7 +174,7 @@ class Continuation:
             tangent = np.zeros(n + 2); tangent[-1] = direction
         # re-correct at fixed P to get the bordered Jacobian, then the tangent
         row = np.zeros(n + 2); row[-1] = 1.0
-        c = floquet_phase(orbit.system, orbit.x0)
+        c = phase_normal(orbit.system, orbit.x0)
         y, J, _ = self.correct(y, mode, c, y[:n].copy(), row, p0)
         t = self.tangent(J, w, tangent)
         orbit = self._orbit(y)
@@ -189,7 +189,7 @@ class Continuation:
             ds_eff = min(ds, self.max_dp / dp_per_ds) if dp_per_ds > 0 else ds
             remaining = (p_end - p_prev) * direction
             last = dp_per_ds > 0 and t[-1] * direction > 0 and ds_eff * dp_per_ds >= remaining
-            c = floquet_phase(orbit.system, y[:n])
+            c = phase_normal(orbit.system, y[:n])
             try:
                 if last:        # land exactly on p_end
                     row = np.zeros(n + 2); row[-1] = 1.0
@@ -205,6 +205,14 @@ class Continuation:
                     branch.stop_reason = f"step size below {self.ds_min:g} at {self.name} = {p_prev:.6f}"
                     break
                 continue
+            if not last and (y_new[-1] - p_end) * direction > 0:
+                # stepped past p_end (the branch turned within the step): land on it
+                row = np.zeros(n + 2); row[-1] = 1.0
+                try:
+                    y_new, J, its = self.correct(y_new, mode, c, y[:n], row, p_end)
+                    last = True
+                except ShootingError:
+                    pass
             new_orbit = self._orbit(y_new)
             if np.linalg.norm(new_orbit.x0) < 1e-6 * self.scale[0]:
                 branch.stop_reason = "branch returned to the equilibrium (a second Hopf point)"
@@ -247,7 +255,7 @@ class Continuation:
             ds_hi = float(t0 @ (w * (y1 - y0)))
         lo, hi = 0.0, ds_hi
         p_lo, p_hi = y0[-1], y1[-1]
-        c = floquet_phase(self.build(y0[-1]), y0[:n])
+        c = phase_normal(self.build(y0[-1]), y0[:n])
         best = None
         for _ in range(60):
             if abs(p_hi - p_lo) < self.locate_tol and best is not None:
@@ -269,7 +277,7 @@ class Continuation:
         return Bifurcation(kind, float(y[-1]), orbit, t, branch=index)
 
     # -- branch switching ---------------------------------------------------------------
-    def switch(self, bif: Bifurcation, p_end: float, *, amplitude: float = 0.05,
+    def switch(self, bif: Bifurcation, p_end: float, *, amplitude: float = 0.01,
                max_points: int = 400) -> Branch:
         """Enter the branch born at a symmetry-breaking or period-doubling point and
         continue it towards ``p_end``: the first point is corrected on the hyperplane
@@ -284,27 +292,16 @@ class Continuation:
         y0 = np.concatenate([orbit.x0, [period, bif.parameter]])
         t = np.concatenate([vec / w[:n], [0.0, 0.0]]) * w
         t /= np.linalg.norm(t)
-        c = floquet_phase(orbit.system, orbit.x0)
+        c = phase_normal(orbit.system, orbit.x0)
         y, J, _ = self.correct(y0 + amplitude * t / w, "full", c, orbit.x0, t * w,
                                t @ (w * y0) + amplitude)
         first = self._orbit(y)
-        if floquet_is_symmetric(first):
+        if is_symmetric(first, rtol=1e-5):
             raise ShootingError(f"branch switching at {self.name} = {bif.parameter:.6f} "
                                 "fell back onto the symmetric branch")
         t_new = self.tangent(J, w, t)
         return self.run(first, float(y[-1]), p_end, max_points=max_points, tangent=t_new,
                         parent=bif.branch)
-
-
-def floquet_phase(system: PolynomialSystem, x: np.ndarray) -> np.ndarray:
-    """Unit normal of the phase hyperplane at x: the flow direction F(x)."""
-    f = system.rhs(x)
-    return f / np.linalg.norm(f)
-
-
-def floquet_is_symmetric(orbit: Orbit) -> bool:
-    from .shooting import is_symmetric
-    return is_symmetric(orbit, rtol=1e-5)
 
 
 def branch_from_hopf(build: Build, p_end: float, *, hopf: HopfPoint | None = None,
@@ -327,7 +324,10 @@ def branch_from_hopf(build: Build, p_end: float, *, hopf: HopfPoint | None = Non
     amp_unit = np.linalg.norm(first.x0) / np.sqrt(abs(offset))   # |x| one unit of U* away
     options.setdefault("scale", (amp_unit, 10.0 * period / 75.0, 1.0))
     cont = Continuation(build, **options)
-    queue = [(cont.run(first, u0, p_end, max_points=max_points), 0)]
+    # leave the Hopf point: orient the first tangent towards growing amplitude
+    away = np.concatenate([first.x0 / cont.scale[0], [0.0, 0.0]])
+    queue = [(cont.run(first, u0, p_end, max_points=max_points, tangent=away / np.linalg.norm(away)),
+              0)]
     while queue:
         branch, depth = queue.pop(0)
         if not switch or depth >= max_depth:
@@ -339,3 +339,13 @@ def branch_from_hopf(build: Build, p_end: float, *, hopf: HopfPoint | None = Non
                 except ShootingError:
                     continue
     return hopf, cont.branches, cont
+
+
+def orbit_on(branch: Branch, build: Build, parameter: float, **options) -> Orbit:
+    """The orbit of ``branch`` at exactly ``parameter``: shot at fixed parameter from the
+    nearest branch point (half-period residual on a symmetric branch)."""
+    if not branch.points:
+        raise ValueError("the branch has no points")
+    p, near = min(branch.points, key=lambda po: abs(po[0] - parameter))
+    return solve(build(parameter), near.x0, near.period,
+                 mode="half" if near.symmetric else "full", **options)

@@ -5,9 +5,9 @@ compiled kernel, numba). With ``variational=True`` the monodromy-type matrix
 Phi = dx(t)/dx0 is marched with the same stages, using the analytic Jacobian
 A + g diag(s'(p x)) p of the polynomial springs (Eq. (fom) or (reduced)): Phi is then
 the exact derivative of the discrete map, so Newton on the shooting residual converges
-quadratically. RK4 at ``STEP`` = 0.02 is about 1e-9 relative on these orbits, five orders
-below Heun at 0.05 (the paper's march), which is what lets a test see the march's own
-O(dtau^2) error.
+quadratically. RK4 at ``STEP`` = 0.05 closes one NFOM period to about 2e-11 (relative),
+five orders below the O(dtau^2) error of Heun at the same step (about 5e-6 in the
+amplitudes), which is what lets a test see the march's own error.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from numba import njit
 
 from ..model.system import PolynomialSystem
 
-STEP = 0.02
+STEP = 0.05
 """Default RK4 step in tau."""
 
 

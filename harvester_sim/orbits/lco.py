@@ -100,7 +100,7 @@ def find_orbit(system: PolynomialSystem, *, guess=None, build=None, step: float 
         # flip-unstable: the attractor near it has twice the period
         try:
             doubled = solve(system, x_march, 2.0 * orbit.period, mode="full", step=step, tol=tol)
-            if doubled.period > 1.5 * orbit.period:
+            if doubled.period > 1.5 * orbit.period and doubled.stable:
                 return doubled, "period-two"
         except ShootingError:
             pass
@@ -135,6 +135,12 @@ def lco_shooting(system: PolynomialSystem, *, guess=None, dt: float | None = Non
     ``guess``: an :class:`Orbit` or (x0, period) to start from; ``dt``: RK4 step of the
     shooting (default :data:`.flow.STEP`); ``build``: the family U* -> system, to start
     from the Hopf point's normal form instead of a short march.
+
+    ``status`` is "converged" (a periodic orbit), "period-two" (the stable orbit found
+    has twice the period of a flip-unstable one), "decayed" (no orbit: the start march
+    decays) or "unconverged" (shooting failed). ``stable`` False means the orbit found
+    is not an attractor (e.g. past a period-doubling cascade, where the response is
+    chaotic).
     """
     if not isinstance(system, PolynomialSystem):
         raise ValueError(f"system must be a PolynomialSystem, got {type(system).__name__}")
@@ -146,12 +152,13 @@ def lco_shooting(system: PolynomialSystem, *, guess=None, dt: float | None = Non
 
 
 def crosscheck(system: PolynomialSystem, lco_result, *, build=None,
-               block: float = MARCH_CHUNK) -> dict:
+               block: float = MARCH_CHUNK, march_tol: float = 1e-3) -> dict:
     """What the orbit analysis says about a marched limit cycle ``lco_result`` (an
     LcoResult or its ``as_dict()``): the attractor type, its leading Floquet multiplier
     and the e-folding time of the transient, and, when the march ended unconverged or
     period-two, why (a multiplier near +1 is a slow approach, one near -1 a slowly
-    decaying flip alternation that the block march reads as period two)."""
+    decaying flip alternation that the block march reads as period two). ``block`` and
+    ``march_tol`` are the march's block length (tau) and convergence tolerance."""
     march = lco_result.as_dict() if hasattr(lco_result, "as_dict") else dict(lco_result)
     orbit, status = find_orbit(system, build=build)
     out = {"march_status": march.get("status"), "orbit_status": status}
@@ -184,4 +191,13 @@ def crosscheck(system: PolynomialSystem, lco_result, *, build=None,
                 f"leading multiplier {abs(lead):.5f} close to 1: the approach to the cycle "
                 f"decays with e-folding time {orbit.decay_time:.0f} tau "
                 f"({orbit.decay_time / block:.1f} blocks), so the march settles slowly")
+            if "march_alpha_error" in out:
+                # a deviation d changes by d (1 - exp(-block / tau_d)) per block: the
+                # march's test passes once that falls below its tolerance
+                shrink = 1.0 - np.exp(-block / orbit.decay_time)
+                left = abs(out["march_alpha_error"]) * shrink / march_tol
+                out["more_blocks_needed"] = float(max(0.0, orbit.decay_time / block * np.log(left)))
+                out["explanation"] += (f"; it is {100 * out['march_alpha_error']:+.2f} % off the "
+                                       f"cycle and needs about {out['more_blocks_needed']:.0f} "
+                                       f"more blocks to pass the {100 * march_tol:g} % test")
     return out

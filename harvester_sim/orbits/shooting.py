@@ -198,7 +198,8 @@ def newton(fun: Callable, y0: np.ndarray, *, tol: float, max_iter: int = 40,
                         f"(residual {norm:.3e})")
 
 
-def _phase_row(system: PolynomialSystem, x_ref: np.ndarray) -> np.ndarray:
+def phase_normal(system: PolynomialSystem, x_ref: np.ndarray) -> np.ndarray:
+    """Unit normal of the phase hyperplane through ``x_ref``: the flow direction F(x_ref)."""
     c = system.rhs(x_ref)
     return c / np.linalg.norm(c)
 
@@ -223,17 +224,17 @@ def solve(system: PolynomialSystem, x0, period: float, *, mode: str = "auto",
     amp = np.linalg.norm(x0)
     if amp == 0.0:
         raise ValueError("the initial guess is the equilibrium; give a nonzero x0")
-    c = _phase_row(system, x0)
+    c = phase_normal(system, x0)
     ref = x0.copy()
     run_mode = "full" if mode == "auto" else mode
+    last = {}       # Phi(T/2) of the last Jacobian evaluation (the half map)
 
     def fun(y, jac):
         r, parts = residual(system, y[:-1], y[-1], run_mode, jac=jac, step=step)
         r = np.append(r, c @ (y[:-1] - ref))
         if not jac:
             return r, None
-        jx, jt, p1 = parts
-        fun.p1 = p1
+        jx, jt, last["p1"] = parts
         J = np.zeros((system.n + 1, system.n + 1))
         J[:-1, :-1], J[:-1, -1], J[-1, :-1] = jx, jt, c
         return r, J
@@ -249,7 +250,8 @@ def solve(system: PolynomialSystem, x0, period: float, *, mode: str = "auto",
             return solve(system, x, T / k, mode=mode, tol=tol, step=step, max_iter=max_iter)
     monodromy = J[:-1, :-1] + np.eye(system.n)
     if run_mode == "half":
-        orbit = Orbit(system, x, T, True, monodromy=fun.p1 @ fun.p1, half_map=-fun.p1,
+        p1 = last["p1"]
+        orbit = Orbit(system, x, T, True, monodromy=p1 @ p1, half_map=-p1,
                       iterations=its, residual=float(np.linalg.norm(r)), step=step)
     else:
         orbit = Orbit(system, x, T, False, monodromy=monodromy, iterations=its,
@@ -269,9 +271,12 @@ def is_symmetric(orbit: Orbit, rtol: float = 1e-7) -> bool:
     return bool(np.linalg.norm(xh + orbit.x0) <= rtol * np.linalg.norm(orbit.x0) + 1e-14)
 
 
+_LCM = 840     # divisible by every k = 2..8, so T/k falls on a step
+
+
 def _closes_early(system, x0, period, step, max_k: int = 8) -> int:
     """Largest k <= max_k such that the orbit closes at T/k (its true period is T/k)."""
-    steps = steps_for(period, step) // (2 * 3 * 4 * 5 * 7) * (2 * 3 * 4 * 5 * 7) or 840
+    steps = max(_LCM, steps_for(period, step) // _LCM * _LCM)
     _, _, xs = flow(system, x0, period, steps=steps, record=True)
     size = np.linalg.norm(x0)
     for k in range(max_k, 1, -1):

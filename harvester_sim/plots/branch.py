@@ -18,8 +18,9 @@ def fig_e(data: dict):
         ax.plot(u, part(np.asarray(b["fom"])), label="FOM", gid=f"fom {name}", **NFOM_STYLE)
         for treatment, style in TREATMENT_STYLE.items():
             if treatment in b:
+                rom = {**style, "label": style["label"].replace("NROM", "ROM")}
                 ax.plot(u, part(np.asarray(b[treatment])), linestyle="none",
-                        gid=f"{treatment} {name}", **{**style, "label": style["label"].replace("NROM", "ROM")})
+                        gid=f"{treatment} {name}", **rom)
         ax.set_xlabel("reduced velocity U*")
         ax.set_ylabel(f"{name} of the flutter branch, per unit τ")
         ax.legend(fontsize=8)

@@ -25,8 +25,7 @@ def fig_b(data: dict):
     """``data``: {"u_star", "maps": [{"mounting", "chi" (nc,), "r" (nr,), "power_ref"
     (nc, nr), NaN where masked, "optimum": {"chi", "r", "power_ref"} or None}]}."""
     fig, axes = figure(len(data["maps"]), height=4.2)
-    cmap = colormaps["viridis"].copy()
-    cmap.set_bad("lightgrey")
+    cmap = colormaps["viridis"].with_extremes(bad="lightgrey")
     for ax, m in zip(axes, data["maps"]):
         chi, r = np.asarray(m["chi"], float), np.asarray(m["r"], float)
         power = np.ma.masked_invalid(np.asarray(m["power_ref"], float))

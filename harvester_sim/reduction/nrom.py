@@ -19,8 +19,9 @@ from functools import lru_cache, partial
 import numpy as np
 
 from ..model import Aerodynamics, Harvester, PolynomialSystem, Section, check_u_star, jacobian, nfom
+from ..model.parameters import check_real
 from .basis import Basis, modal_basis, parse_basis
-from .frechet import DEFAULT_STEP, cubic_operator, SymmetricCubic
+from .frechet import DEFAULT_STEP, SymmetricCubic, cubic_operator
 from .treatments import (DEFAULT_FD_STEP, check_order, check_treatment, eigenvalue_derivatives,
                          expanded_operator, reprojected_operator)
 
@@ -68,11 +69,8 @@ def reduction(harvester: Harvester = Harvester(), *, basis="critical,second", u_
     """The cached construction-point data (basis, eigenvalue derivatives) of an NROM."""
     if not isinstance(harvester, Harvester):
         raise ValueError(f"harvester must be a Harvester, got {type(harvester).__name__}")
-    fd_step = float(fd_step)
-    if not np.isfinite(fd_step) or fd_step <= 0.0:
-        raise ValueError(f"fd_step must be > 0, got {fd_step!r}")
     return _reduction(harvester, check_u_star(u_ref), parse_basis(basis), section, aero,
-                      check_order(order), fd_step)
+                      check_order(order), check_real("fd_step", fd_step, positive=True))
 
 
 def _cubic_u(treatment: str, cubic_at, u_star: float, u_ref: float) -> float:
@@ -133,7 +131,8 @@ def nrom(u_star: float, harvester: Harvester = Harvester(), *, basis="critical,s
 def reduced_cubic(system: PolynomialSystem, section: Section = Section(),
                   aero: Aerodynamics = Aerodynamics(), step: float = DEFAULT_STEP) -> SymmetricCubic:
     """The general matrix-free C_r of Eq. (reduced) for an NROM built by :func:`nrom`,
-    from the NFOM residual at the NROM's cubic U* (``system.info["u_cubic"]``)."""
+    from the NFOM residual at the NROM's cubic U* (``system.info["u_cubic"]``);
+    ``section`` and ``aero`` must be those the NROM was built with."""
     info = system.info
     if info.get("model") != "nrom":
         raise ValueError("reduced_cubic needs an NROM built by nrom()")

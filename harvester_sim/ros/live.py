@@ -144,9 +144,10 @@ class LiveMarch:
                 bad = ~np.all(np.abs(x) <= bound, axis=1)     # NaN compares False: bad too
             if bad.any() and int(np.argmax(bad)) < valid:
                 valid = int(np.argmax(bad))
+                why = ("is not finite" if not np.all(np.isfinite(x[valid]))
+                       else f"exceeds divergence_bound = {bound:g}")
                 self.fault = (f"{name} state diverged at tau = {self.tau + dt * (valid + 1):.2f} "
-                              f"(not finite or beyond divergence_bound = {bound:g}); "
-                              "the march is stopped, ~/reset restarts it")
+                              f"(it {why}); the march is stopped, ~/reset restarts it")
             reduced[name], full[name] = z, x
         k = np.arange(1, valid + 1)
         chunk = Chunk(tau=self.tau + dt * k, sim_time=self.sim_time + self.step_seconds * k,

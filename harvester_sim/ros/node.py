@@ -31,7 +31,7 @@ from .pacing import Pacer
 from .parameters import PARAMETERS, check, defaults, descriptor
 
 TICK = 0.01                 # wall seconds between marches
-FAST_BUDGET = 0.05          # wall seconds of stepping per tick when unpaced
+FAST_BUDGET = 0.01          # wall seconds of stepping per tick when unpaced (longer starves services)
 MAX_TICK_COMPUTE = 0.5      # a paced tick owing more than this much work is a missed deadline
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds

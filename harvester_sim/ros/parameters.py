@@ -47,6 +47,12 @@ class Spec:
             return f"{self.name} must be a {kind.__name__}, got {type(value).__name__} {value!r}"
         elif self.choices and value not in self.choices:
             return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+        elif self.name == "basis":
+            from ..reduction import parse_basis
+            try:
+                parse_basis(value)
+            except ValueError as exc:
+                return f"basis: {exc}"
         return None
 
 

@@ -54,5 +54,7 @@ def executor_for(workers: int | None = None, dask: str | None = None, timeout: f
     if workers == 1:
         yield None
         return
+    from ..march.kernel import warm_up
+    warm_up()  # forked workers inherit the compiled kernel
     with ProcessPoolExecutor(max_workers=workers) as executor:
         yield executor

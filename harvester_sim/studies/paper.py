@@ -14,9 +14,11 @@ paper does not state (MODEL.md section 5.7); its cells are "normalisation-depend
 and are counted separately.
 
 The quick set (``quick=True``, for CI, well under a minute) is a subset of the same
-cells: tab:modes, tab:flutter (cheap), the FOM and ROM columns of tab:linear, the
-romfom comparison at a few speeds, tab:basis for the paper's basis, and a power map on
-a few cells around the optima.
+cells, with the same batched march: every table except that tab:romfom is swept at
+three speeds (so the sweep's extremes and costs of Sections 5.4-5.5 are left out), the
+power map covers only the cells around both optima (so the cell counts are left out),
+Fig. A draws the table's cells instead of a finer grid, and the cells of
+:data:`KNOWN_DISCREPANCIES` are left out (the full run reports them with their reason).
 """
 from __future__ import annotations
 
@@ -45,11 +47,25 @@ Progress = Callable[[int, int], None]
 #: quick set
 KNOWN_DISCREPANCIES = {
     ("text", "pitch_flutter_max_r"):
-        "the maximum of U*_F(r) is flat: the paper's 14.7 is the best node of a grid of six r "
-        "per decade (10^(7/6) = 14.68, U*_F = 8.005758), not the continuous maximiser",
+        "the maximum of U*_F(r) is flat; the paper's 14.7 matches the best node of a grid of "
+        "six r per decade (10^(7/6) = 14.68, U*_F = 8.005758), not the continuous maximiser",
     ("tab:basis", "full: q"):
         "the harvester system has 15 states, so the full spectrum gives q = 15; the paper's "
-        "14 is the state count without the transducer (its errors, 0.00, agree)",
+        "14 matches the state count without the transducer (its errors, 0.00, agree)",
+    **{("text", f"cost_simulated_time_ratio_{t}"):
+       "depends on the march driver, not the model: here NFOM and NROM stop alike once their "
+       "own operator is stable and the amplitude falls (MODEL.md 4); the paper's NFOM 'stops "
+       "on the spectrum' while its NROM 'waits for the transient'. Stopping the NFOM after one "
+       "block at U* = 6.2 and 6.3 and marching the NROM there to the 1e-9 floor (4 and 24 "
+       "blocks under Eq. (areproj); 6 blocks at 6.2 under Eq. (aexp)), all else as computed, "
+       "gives 52/26 = 2.0 for Eq. (areproj) and 39/26 = 1.5 for Eq. (aexp), the paper's values"
+       for t in ("expand", "reproject")},
+    **{("power map", key):
+       "depends on the chi grid of the map, which the paper does not state (its r grid and the "
+       "optima agree): at U* = 7 the linearly stable pitch cells per chi are 0 for chi <= 0.15, "
+       "5 at 0.2, 6 at 0.25, 7 for 0.3-0.5 and 8 from 0.6 on"
+       for key in ("power_map_pitch_cells_converged", "power_map_pitch_cells_linearly_stable",
+                   "power_map_pitch_cells_masked")},
 }
 
 #: numbers of the paper's prose that are not results of the formulation
@@ -168,13 +184,12 @@ def _module(name: str):
 
 # ---------------------------------------------------------------- tab:modes
 
-def modes_part(run: PaperRun, ctx: dict) -> None:
+def modes_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """tab:modes: the labelled spectrum at U* = 7, matched row by row by mechanism."""
     paper = load()["tab:modes"]
     case = Harvester(paper["mounting"], float(paper["chi"]), float(paper["r"]))
     u_star = float(paper["u_star"])
     modes = labelled_spectrum(jacobian(u_star, harvester=case))
-    ctx["modes"] = modes
     table = run.table("tab:modes", f"Eigenvalues of A(U*) at U* = {u_star:g}, {case.mounting} "
                       f"mounting, chi = {case.chi:g}, r = {case.r:g}")
     free = [m for m in modes if m.eigenvalue.imag >= 0.0]
@@ -190,11 +205,12 @@ def modes_part(run: PaperRun, ctx: dict) -> None:
         for m in taken:
             free.remove(m)
         # the worst of the matched modes stands for a multiple eigenvalue
-        worst = max(taken, key=lambda m: abs(m.eigenvalue - target)) if len(taken) == \
-            row["multiplicity"] else None
-        table.add(f"{name}: Re", row["re"], worst and worst.eigenvalue.real, note=note)
+        lam = None
+        if len(taken) == row["multiplicity"]:
+            lam = max((m.eigenvalue for m in taken), key=lambda l: abs(l - target))
+        table.add(f"{name}: Re", row["re"], None if lam is None else lam.real, note=note)
         if row["im"] is not None:
-            table.add(f"{name}: Im", row["im"], worst and worst.eigenvalue.imag, note=note)
+            table.add(f"{name}: Im", row["im"], None if lam is None else lam.imag, note=note)
     # Section 3 prose on the same spectrum
     by_type = {m.type: m.eigenvalue for m in modes if m.eigenvalue.imag >= 0}
     run.text("flap_mode_reduced_frequency", by_type["flap"].imag)
@@ -213,7 +229,7 @@ def modes_part(run: PaperRun, ctx: dict) -> None:
     run.text("transducer_kussner_pole_gap", abs(kussner - by_type["transducer"].real))
 
 
-def chi0_part(run: PaperRun, ctx: dict) -> None:
+def chi0_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """Section 5.1: with chi = 0 the spectrum is the 14 baseline eigenvalues plus
     -1/(U* r), over 5 <= U* <= 10 and r = 0.1, 1, 10 (all mountings)."""
     from scipy.optimize import linear_sum_assignment
@@ -316,7 +332,7 @@ def _get(mapping, *path):
     return mapping
 
 
-def linear_part(run: PaperRun, ctx: dict) -> None:
+def linear_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """tab:linear (all three columns, the reduced Hopf points, the order study) and
     the Fig. E branch data."""
     paper = load()["tab:linear"]
@@ -543,7 +559,7 @@ def basis_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> No
             run.text(key, _errors(rows.get(basis), q))
 
 
-def coupling_part(run: PaperRun, ctx: dict) -> None:
+def coupling_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """tab:coupling and its Section 5.7 numbers: normalisation-dependent (MODEL.md 5.7)."""
     paper = load()["tab:coupling"]
     table = run.table("tab:coupling", "Largest |entry| of A_r(aexp, K = 3) - A_r(areproj) in the "
@@ -586,7 +602,7 @@ def coupling_part(run: PaperRun, ctx: dict) -> None:
     run.text("retained_block_error_k2_u850", last["retained_by_order"]["2"], **kw)
 
 
-def projection_part(run: PaperRun, ctx: dict) -> None:
+def projection_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """Section 5.4: the voltage deficit, projection of the NFOM cycle, circuit gains."""
     romfom = _module(ROMFOM)
     keys = {"projected_nfom_pitch_error_pct": ("projected_errors", "alpha"),
@@ -683,7 +699,7 @@ def harmonic_ratio(t: np.ndarray, y: np.ndarray, omega: float, k: int = 3) -> fl
     return float(abs(ck) / abs(c1))
 
 
-def histories_part(run: PaperRun, ctx: dict) -> None:
+def histories_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """Fig. D (NFOM and the four-state NROM at U* = 7, growth and settled cycle) and the
     Section 5.4 numbers measured on the NFOM cycle (flap amplitudes, crest factor,
     third harmonics)."""
@@ -777,10 +793,7 @@ def reproduce(quick: bool = False, *, executor=None, progress: Progress | None =
         def sub(done, n, _i=i):
             if progress:
                 progress(_i * scale + int(scale * done / max(n, 1)), total)
-        if "progress" in part.__code__.co_varnames[:part.__code__.co_argcount]:
-            part(run, ctx, progress=sub)
-        else:
-            part(run, ctx)
+        part(run, ctx, progress=sub)
         sub(1, 1)
         run.part_s[name] = time.perf_counter() - t0
     run.finish()

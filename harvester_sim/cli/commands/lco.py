@@ -73,7 +73,14 @@ def _solve(args, systems) -> list[dict]:
         return [dict(lco_shooting(s)) for s in systems]
     from ...march import find_lcos
     progress = Progress("lco") if len(systems) > 1 else None
-    return [r.as_dict() for r in find_lcos(systems, progress=progress, **march_options(args))]
+    results = [r.as_dict() for r in find_lcos(systems, progress=progress, **march_options(args))]
+    # issue 8: where the march is unconverged or reads period-two, add the orbit analysis
+    from ...orbits import crosscheck
+    for system, case in zip(systems, results):
+        if case["status"] in ("unconverged", "period-two"):
+            case["orbit_analysis"] = crosscheck(system, case, block=args.block_steps * args.dt,
+                                                march_tol=args.tol)
+    return results
 
 
 def relative_errors(nrom_case: dict, nfom_case: dict) -> dict:

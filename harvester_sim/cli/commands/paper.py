@@ -31,10 +31,9 @@ def _out_dir(path: str):
 
 
 def run_paper(args) -> int:
+    from ...studies.executors import executor_for
     from ...studies.paper import reproduce
     from ...studies.paper_report import write_report
-
-    from ...studies.executors import executor_for
 
     out = _out_dir(args.out)
 

@@ -1,0 +1,147 @@
+"""Speed of the Heun march (issue 3): compiled kernel against a naive per-step numpy loop.
+
+Prints, in one run, each figure beside the naive loop measured in the same run:
+
+* one case, 1000 tau (20000 steps): wall time and steps per second;
+* a batch of 104 cases (the power-map cells): case-steps per second;
+* the full 104-cell power map at U* = 7 (in this process, and on local processes);
+* the JIT compile time (cold, empty cache) and the cache-load time, separately.
+
+The naive loop is ``integrate_reference`` (two residuals per step through numpy). Where
+running it to the end would take minutes (the batch and the whole map), its rate is
+measured on fewer steps and the time extrapolated linearly (it is marked so).
+
+Reusable: ``best_of``, ``time_march``, ``time_reference`` (imported by bench/nrom.py).
+Run: ``.venv/bin/python bench/march.py``.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from harvester_sim.march import initial_state, integrate, integrate_batch, integrate_reference
+from harvester_sim.model import Harvester, nfom
+
+BLOCK = 20000  # 1000 tau at dtau = 0.05
+
+
+def best_of(fn, repeat: int = 5) -> float:
+    """Best wall time of ``repeat`` calls of ``fn()`` (seconds)."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def time_march(system, n_steps: int = BLOCK, *, dt: float = 0.05, backend=None,
+               repeat: int = 5) -> float:
+    """Best wall time of ``n_steps`` steps of the fast march of ``system`` from the paper's
+    initial state (after one warm-up call, so JIT compile/cache load is excluded)."""
+    x0 = initial_state(system)
+    integrate(system, x0, 10, dt, backend=backend)
+    return best_of(lambda: integrate(system, x0, n_steps, dt, record_every=n_steps,
+                                     backend=backend), repeat)
+
+
+def time_reference(system, n_steps: int = BLOCK, *, dt: float = 0.05, repeat: int = 1) -> float:
+    """Best wall time of ``n_steps`` steps of the naive reference loop (numpy, per step)."""
+    x0 = initial_state(system)
+    return best_of(lambda: integrate_reference(system, x0, n_steps, dt, record_every=n_steps),
+                   repeat)
+
+
+def jit_times() -> tuple[float, float]:
+    """(cold compile, cache load) of the kernel: first call in fresh interpreters, the first
+    with an empty numba cache directory, the second reusing it."""
+    code = ("import time; t = time.perf_counter()\n"
+            "from harvester_sim.march import integrate, initial_state\n"
+            "from harvester_sim.model import nfom\n"
+            "s = nfom(7.0); x0 = initial_state(s)\n"
+            "t0 = time.perf_counter(); integrate(s, x0, 1); t1 = time.perf_counter()\n"
+            "integrate(s, x0, 1); t2 = time.perf_counter()\n"
+            "print((t1 - t0) - (t2 - t1))\n")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        run = [sys.executable, "-c", code]
+        cold = float(subprocess.run(run, env=env, capture_output=True, text=True,
+                                    check=True).stdout)
+        warm = float(subprocess.run(run, env=env, capture_output=True, text=True,
+                                    check=True).stdout)
+    return cold, warm
+
+
+def map_cells(mounting: str = "plunge"):
+    from harvester_sim.studies.power_map import DEFAULT_CHIS, DEFAULT_RS
+    return [nfom(7.0, harvester=Harvester(mounting, chi, r))
+            for chi in DEFAULT_CHIS for r in DEFAULT_RS]
+
+
+def main() -> int:
+    from harvester_sim.march.kernel import HAVE_NUMBA
+    from harvester_sim.studies.executors import executor_for
+    from harvester_sim.studies.power_map import power_map
+
+    print(f"bench/march.py  (numba {'yes' if HAVE_NUMBA else 'NO: numpy fallback'}, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}: wall times on a "
+          f"shared machine vary with the load, CPU times less)")
+    if HAVE_NUMBA:
+        cold, warm = jit_times()
+        print(f"JIT: cold compile {cold:.2f} s, cache load {warm:.3f} s (excluded below)")
+
+    case = nfom(7.0, harvester=Harvester("plunge", 0.2, 1.0))
+    fast = time_march(case)
+    naive = time_reference(case)
+    print("\n1. one case, 1000 tau (20000 steps), plunge chi = 0.2 r = 1, U* = 7")
+    print(f"   kernel {1e3 * fast:8.2f} ms  {BLOCK / fast / 1e6:7.2f} M steps/s   (target <= 10 ms)")
+    print(f"   naive  {1e3 * naive:8.1f} ms  {BLOCK / naive / 1e6:7.3f} M steps/s   "
+          f"ratio {naive / fast:.0f}x")
+
+    cells = map_cells()
+    x0 = np.array([initial_state(s) for s in cells])
+    integrate_batch(cells, x0, 10)
+    batch = best_of(lambda: integrate_batch(cells, x0, BLOCK, record_every=BLOCK), 3)
+    numpy_steps = 2000
+    numpy_batch = best_of(lambda: integrate_batch(cells, x0, numpy_steps, record_every=numpy_steps,
+                                                  backend="numpy"), 1)
+    naive_steps = 200
+    naive_batch = best_of(lambda: [integrate_reference(s, x, naive_steps, record_every=naive_steps)
+                                   for s, x in zip(cells, x0)], 1)
+    rate = len(cells) * BLOCK / batch
+    naive_rate = len(cells) * naive_steps / naive_batch
+    print(f"\n2. batch of {len(cells)} cases (the plunge map cells), one block each")
+    print(f"   kernel        {rate / 1e6:8.2f} M case-steps/s  ({1e3 * batch:.0f} ms)")
+    print(f"   numpy batched {len(cells) * numpy_steps / numpy_batch / 1e6:8.3f} M case-steps/s "
+          f" (fallback without numba; {numpy_steps} steps)")
+    print(f"   naive         {naive_rate / 1e6:8.4f} M case-steps/s  ({naive_steps} steps each)"
+          f"   ratio {rate / naive_rate:.0f}x")
+
+    print(f"\n3. full {len(cells)}-cell power map at U* = 7 (target <= 3 s)")
+    for mounting in ("plunge", "pitch"):
+        start, cpu = time.perf_counter(), time.process_time()
+        result = power_map(7.0, mounting)
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+        # case-steps the map marched: every block, plus the re-marched last block of a cycle
+        steps = BLOCK * sum(c["blocks"] + (c["status"] != "decayed") for c in result["cells"])
+        with executor_for(workers=os.cpu_count() or 1) as executor:
+            start = time.perf_counter()
+            power_map(7.0, mounting, executor=executor)
+            pooled = time.perf_counter() - start
+        best = result["optimum"]
+        print(f"   {mounting:6}  in-process {wall:6.2f} s (CPU {cpu:.2f} s), {os.cpu_count()} processes "
+              f"{pooled:6.2f} s; naive {steps / naive_rate:7.0f} s (extrapolated from the "
+              f"measured naive rate, {steps / 1e6:.1f} M case-steps)  ratio "
+              f"{steps / naive_rate / wall:.0f}x")
+        print(f"           optimum {best['mean_power_ref']:.4e} at chi = {best['chi']:g}, "
+              f"r = {best['r']:.4g}; {result['counts']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

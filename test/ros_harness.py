@@ -1,0 +1,160 @@
+"""Test harness for the node: the node as a subprocess, a probe rclpy node in this one.
+
+The node runs as the installed ``sim`` console script with env=ros_env (own domain,
+loopback only). The probe uses its own rclpy Context on the same domain, so several
+tests (and other test files) never share ROS state.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+
+class NodeProcess:
+    """``sim --ros-args -p k:=v ...`` in the background; stderr kept for diagnosis."""
+
+    def __init__(self, env: dict, params: dict, cwd: Path, executable=None, extra=()):
+        args = [str(executable or Path(sys.prefix) / "bin" / "sim"), "--ros-args"]
+        for key, value in params.items():
+            args += ["-p", f"{key}:={_ros_value(value)}"]
+        args += list(extra)
+        self.proc = subprocess.Popen(args, env=env, cwd=cwd, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self.lines.append(line)
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)
+
+    def wait_started(self, timeout: float = 30.0) -> None:
+        """Until the node says it is marching (or fails)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any("marching" in line for line in self.lines):
+                return
+            if self.proc.poll() is not None:
+                raise AssertionError(f"node exited with {self.proc.returncode}:\n{self.output}")
+            time.sleep(0.05)
+        raise AssertionError(f"node did not start in {timeout} s:\n{self.output}")
+
+    def stop(self, sig=signal.SIGINT, timeout: float = 15.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._reader.join(2.0)
+        return self.proc.returncode
+
+
+def _ros_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if value == "":
+        return "''"
+    return str(value)
+
+
+class Probe:
+    """An rclpy node on the test's domain: subscriptions, parameter client, services."""
+
+    def __init__(self, env: dict, name: str = "probe"):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR", "AMENT_PREFIX_PATH"):
+            os.environ[key] = env[key]
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.nodes = [self.node]
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def extra_node(self, name: str):
+        import rclpy
+        node = rclpy.create_node(name, context=self.context)
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def record(self, msg_type, topic: str, node=None, depth: int = 1000) -> list:
+        """Append every message on ``topic`` (with its wall receipt time) to a list."""
+        got: list = []
+        (node or self.node).create_subscription(
+            msg_type, topic, lambda m: got.append((time.monotonic(), m)), depth)
+        return got
+
+    def spin_until(self, predicate, timeout: float, what: str = "condition"):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+            value = predicate()
+            if value:
+                return value
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_future(self, future, timeout: float = 10.0):
+        self.spin_until(future.done, timeout, "a service response")
+        return future.result()
+
+    def parameters(self, target: str = "/harvester_sim"):
+        from rclpy.parameter_client import AsyncParameterClient
+        client = AsyncParameterClient(self.node, target)
+        assert client.wait_for_services(10.0), "parameter services of the node not found"
+        return client
+
+    def set(self, client, **values) -> list:
+        """Set parameters (one request); the SetParametersResult of each."""
+        from rclpy.parameter import Parameter
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        return list(self.wait_future(future).results)
+
+    def call(self, srv_type, name: str, request):
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(10.0), f"service {name} not found"
+        return self.wait_future(client.call_async(request))
+
+    def close(self):
+        import rclpy
+        for node in self.nodes:
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.shutdown(context=self.context)
+
+
+def values(status) -> dict:
+    """KeyValues of a DiagnosticStatus as a dict of str."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+def latest_status(diagnostics: list, name: str):
+    """The newest DiagnosticStatus called ``name`` in recorded /diagnostics messages."""
+    for _, array in reversed(diagnostics):
+        for status in array.status:
+            if status.name == name:
+                return status
+    return None

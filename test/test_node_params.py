@@ -1,0 +1,216 @@
+"""The node's parameters, change rules and pacing, without DDS traffic (issue 5).
+
+The march (``harvester_sim.ros.live``), the pacer and the parameter table are ROS-free;
+the descriptors and the refusal reasons are checked on an in-process node.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from harvester_sim.march import initial_state, integrate
+from harvester_sim.model import Harvester, nfom
+from harvester_sim.model.system import ALPHA, V, XI
+from harvester_sim.ros.live import LiveMarch
+from harvester_sim.ros.pacing import Pacer
+from harvester_sim.ros.parameters import BY_NAME, PARAMETERS, check, defaults
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def march(**changes) -> LiveMarch:
+    return LiveMarch({**defaults(), **changes})
+
+
+def test_config_file_holds_the_documented_defaults():
+    data = yaml.safe_load((ROOT / "config" / "harvester_sim.yaml").read_text())
+    params = data["/**"]["ros__parameters"]
+    table = defaults()
+    assert set(params) == set(table) - {"log_path"}
+    for name, value in params.items():
+        assert value == table[name] and type(value) is type(table[name]), name
+
+
+@pytest.mark.parametrize("name, value, word", [
+    ("u_star", math.nan, "finite"), ("u_star", math.inf, "finite"), ("u_star", 0.5, "[1, 20]"),
+    ("u_star", "7", "double"), ("u_star", True, "double"), ("r", 0.0, "r must lie"),
+    ("chi", -0.1, "chi must lie"), ("mounting", "wing", "plunge, pitch, flap"),
+    ("mounting", "none", "plunge, pitch, flap"), ("model", "fom", "nfom, nrom, both"),
+    ("treatment", "taylor", "reproject, expand"), ("basis", "critical,bogus", "basis"),
+    ("real_time_factor", -1.0, "real_time_factor"), ("sample_rate", 0.0, "sample_rate"),
+    ("start_paused", 1, "bool"), ("warp", 1.0, "unknown")])
+def test_invalid_values_are_refused_with_a_reason(name, value, word):
+    reason = check(name, value)
+    assert reason is not None and word in reason, reason
+
+
+def test_defaults_are_valid():
+    assert all(check(spec.name, defaults()[spec.name]) is None for spec in PARAMETERS)
+
+
+def test_a_new_u_star_continues_from_the_current_state():
+    live = march()
+    live.advance(3000)
+    x = live.states["nfom"].copy()
+    config, systems = live.candidate({"u_star": 7.5})
+    live.apply(config, systems)
+    np.testing.assert_array_equal(live.states["nfom"], x)
+    chunk = live.advance(10)
+    harvester = Harvester("plunge", 0.2, 1.0)
+    _, expected = integrate(nfom(7.5, harvester=harvester), x, 10, 0.05)
+    np.testing.assert_allclose(chunk.full["nfom"], expected, rtol=0, atol=1e-15)
+
+
+def test_mounting_keeps_the_mechanics_and_discharges_chi_keeps_the_voltage():
+    live = march()
+    live.advance(4000)
+    x = live.states["nfom"].copy()
+    assert abs(x[V]) > 1e-3
+    live.apply(*live.candidate({"chi": 0.5}))
+    np.testing.assert_array_equal(live.states["nfom"], x)
+    live.apply(*live.candidate({"mounting": "pitch"}))
+    np.testing.assert_array_equal(live.states["nfom"][:V], x[:V])
+    assert live.states["nfom"][V] == 0.0
+    assert live.systems["nfom"].info["mounting"] == "pitch"
+
+
+def test_reduced_state_is_carried_through_the_full_state():
+    live = march(model="both")
+    live.advance(4000)
+    z = live.states["nrom"].copy()
+    x_full = live.systems["nrom"].reconstruct(z)
+    live.apply(*live.candidate({"u_star": 7.2}))                 # same basis: z unchanged
+    np.testing.assert_array_equal(live.states["nrom"], z)
+    live.apply(*live.candidate({"mounting": "flap"}))            # new basis
+    x_full[V] = 0.0
+    np.testing.assert_allclose(live.states["nrom"], live.systems["nrom"].project(x_full), atol=1e-15)
+
+
+def test_staged_changes_are_relative_to_each_other():
+    live = march()
+    first = live.candidate({"u_star": 7.5})
+    second = live.candidate({"u_star": 7.0}, base=first[0])      # back, before either applied
+    assert second[1] is not None                                 # so it rebuilds
+    live.apply(*first)
+    live.apply(*second)
+    assert live.systems["nfom"].info["u_star"] == 7.0
+
+
+def test_simulated_time_follows_tau_step_by_step():
+    live = march(omega_alpha=2.0)
+    live.advance(700)
+    live.apply(*live.candidate({"u_star": 7.5}))
+    live.advance(300)
+    assert live.tau == pytest.approx(1000 * 0.05, rel=1e-12)
+    assert live.sim_time == pytest.approx(700 * 0.05 / (7 * 2) + 300 * 0.05 / (7.5 * 2), rel=1e-12)
+
+
+def test_divergence_stops_the_march_and_reset_recovers():
+    live = march(divergence_bound=0.02)        # the growing cycle passes 0.02 rad
+    chunk = live.advance(20000)
+    assert live.fault and "diverged" in live.fault and "exceeds divergence_bound" in live.fault
+    assert len(chunk) < 20000 and np.all(np.abs(chunk.full["nfom"]) <= 0.02)
+    tau = live.tau
+    assert len(live.advance(100)) == 0 and live.tau == tau
+    live.apply(*live.candidate({"divergence_bound": 100.0}))
+    live.reset()
+    assert live.fault is None
+    np.testing.assert_array_equal(live.states["nfom"], initial_state(live.systems["nfom"]))
+    assert len(live.advance(100)) == 100 and live.tau > tau     # time never goes back
+
+
+def test_an_unstable_step_is_a_fault():
+    live = march(r=1e-3, dt=0.5)               # transducer pole -143: Heun unstable
+    live.advance(2000)
+    assert live.fault and "diverged" in live.fault
+    assert np.all(np.abs(live.states["nfom"]) <= 100.0)
+
+
+def test_running_estimate_matches_the_measurement():
+    live = march()
+    live.advance(40000)
+    est = live.lco("nfom")
+    assert est["settled"]
+    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # MODEL.md 5.5
+    assert est["alpha_deg"] == pytest.approx(3.0015, abs=5e-5)
+    assert live.lco("nfom") is not None
+    live.apply(*live.candidate({"u_star": 7.5}))
+    assert live.lco("nfom") is None                              # history restarts
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.004, 0.013])
+def test_pacer_never_drifts(jitter):
+    rng = np.random.default_rng(1)
+    step = 0.05 / (7 * 10.0)
+    pacer = Pacer(2.5, wall_now=100.0, sim_now=0.0)
+    wall, sim = 100.0, 0.0
+    for _ in range(3000):
+        wall += 0.01 + jitter * rng.random()
+        sim += pacer.owed_steps(wall, sim, step) * step
+        assert 0.0 <= 2.5 * (wall - 100.0) - sim < step * (1 + 1e-6)
+
+
+def test_pacer_rebase_keeps_time_continuous():
+    pacer = Pacer(1.0, 0.0, 0.0)
+    pacer.rebase(10.0, 3.0, rate=4.0)                      # e.g. after a pause
+    assert pacer.target(10.0) == 3.0 and pacer.target(11.0) == 7.0
+    assert Pacer(0.0, 0.0, 0.0).unpaced
+    with pytest.raises(ValueError):
+        Pacer(0.0, 0.0, 0.0).owed_steps(1.0, 0.0, 1e-3)
+
+
+@pytest.fixture
+def node(ros_env, monkeypatch):
+    """An in-process HarvesterNode (logging off) in its own context."""
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    from harvester_sim.ros.node import HarvesterNode
+    for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR", "AMENT_PREFIX_PATH"):
+        monkeypatch.setenv(key, ros_env[key])
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]),
+               signal_handler_options=SignalHandlerOptions.NO,
+               args=["--ros-args", "-p", "log_path:=''", "-p", "start_paused:=true"])
+    n = HarvesterNode(context=ctx)
+    yield n
+    n.close()
+    n.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def test_descriptors_make_describe_useful(node):
+    from rcl_interfaces.msg import ParameterType
+    for spec in PARAMETERS:
+        d = node.describe_parameter(spec.name)
+        assert d.description and d.read_only == spec.read_only
+        if isinstance(spec.default, float):
+            assert d.type == ParameterType.PARAMETER_DOUBLE
+            assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (
+                spec.low, spec.high)
+        if spec.choices:
+            assert all(c in d.additional_constraints for c in spec.choices)
+    assert {name for name in ("model", "log_path", "start_paused")} == {
+        s.name for s in PARAMETERS if s.read_only}
+
+
+def test_node_refuses_and_stays_unchanged(node):
+    from rclpy.parameter import Parameter
+    cases = {"u_star": (math.nan, "out of range"), "mounting": ("wing", "mounting must be one of"),
+             "chi": ("0.3", "Wrong parameter type"), "log_path": ("/tmp/x.mcap", "read-only"),
+             "basis": ("nonsense", "basis")}
+    for name, (value, reason) in cases.items():
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    assert node.accepted == 0 and not node._pending
+    (result,) = node.set_parameters([Parameter("u_star", value=7.5)])
+    assert result.successful and node.march.config["u_star"] == 7.0   # staged, not applied yet
+    node._tick()                                                       # between two steps
+    assert node.march.config["u_star"] == 7.5 and node.applied == 1
+    assert BY_NAME["u_star"].check(7.5) is None
+    assert node.march.states["nfom"][ALPHA] == 1e-3 and node.march.states["nfom"][XI] == 0.0
