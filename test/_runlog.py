@@ -8,10 +8,6 @@ model both). Simulated time: tau / (U* omega_alpha), accumulated segment by segm
 """
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 DT = 0.05
 
 
@@ -31,8 +27,7 @@ def write_run_log(path, schedule, *, models=("nfom", "nrom"), record_every=2,
                   omega_alpha=50.0, treatment="reproject", mounting="plunge", chi=0.2, r=1.0,
                   flush_interval=1.0, extra_topics=True):
     """``schedule``: [(u_star, n_steps), ...]. Returns {"counts": {topic: n}, "voltage":
-    {topic: [values]}, "end_ns": last time}."""
-    from builtin_interfaces.msg import Time  # noqa: F401
+    {topic: [values]}, "end_ns": last time, "config"}."""
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
     from rclpy.qos import qos_profile_parameter_events
     from rosgraph_msgs.msg import Clock
@@ -119,4 +114,4 @@ def paper_schedule():
     return [(6.8, 60000), (7.0, 40000), (7.5, 40000)]
 
 
-__all__ = ["write_run_log", "paper_schedule", "math"]
+__all__ = ["write_run_log", "paper_schedule"]

@@ -55,11 +55,13 @@ def test_the_installed_executable_runs(install, ros_env, tmp_path):
     site = next((install / "lib").glob("python3*/site-packages"))
     env["PYTHONPATH"] = str(site)          # as the colcon setup hooks would set it
     env["AMENT_PREFIX_PATH"] = f"{install}:{env['AMENT_PREFIX_PATH']}"
-    where = subprocess.run([sys.executable, "-c", "import harvester_sim; print(harvester_sim.__file__)"],
+    code = "import harvester_sim; print(harvester_sim.__file__)"
+    where = subprocess.run([sys.executable, "-c", code],
                            env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert Path(where.stdout.strip()).is_relative_to(install), where.stdout + where.stderr
     config = install / "share" / "harvester_sim" / "config" / "harvester_sim.yaml"
-    node = NodeProcess(env, {"log_path": ""}, tmp_path, executable=install / "lib" / "harvester_sim" / "sim",
+    sim = install / "lib" / "harvester_sim" / "sim"
+    node = NodeProcess(env, {"log_path": ""}, tmp_path, executable=sim,
                        extra=["--params-file", str(config)])
     try:
         node.wait_started()

@@ -31,26 +31,20 @@ def paper_log(tmp_path_factory):
     return path, info
 
 
-@pytest.fixture(scope="module")
-def paper_result(paper_log, tmp_path_factory):
-    path, _ = paper_log
-    png = tmp_path_factory.mktemp("plot") / "compare.png"
-    code = main(["compare", str(path), "--json", "--plot", str(png)])
-    return code, png
-
-
 def _rows():
     return {Printed(row["u_star"]).value: row for row in load()["tab:romfom"]["rows"]}
 
 
 @pytest.fixture(scope="module")
-def compared(paper_log):
+def compared(paper_log, tmp_path_factory):
+    """`harvester-sim compare both.mcap --json --plot compare.png`: the JSON and the PNG."""
     import io
     from contextlib import redirect_stdout
+    png = tmp_path_factory.mktemp("plot") / "compare.png"
     buf = io.StringIO()
     with redirect_stdout(buf):
-        assert main(["compare", str(paper_log[0]), "--json"]) == 0
-    return json.loads(buf.getvalue())
+        assert main(["compare", str(paper_log[0]), "--json", "--plot", str(png)]) == 0
+    return json.loads(buf.getvalue()) | {"png": png}
 
 
 def test_both_log_reproduces_tab_romfom(compared):
@@ -69,17 +63,17 @@ def test_both_log_reproduces_tab_romfom(compared):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the printed -28.32 is the sample mean over block 3 of a march from rest "
-    "(-28.3165, next to the rounding edge); the window-independent time average is "
-    "-28.314 and a run continued from U* = 7.0 measures -28.30..-28.31"))
+    "the printed -28.32 is the paper's sample mean over block 3 of a march from rest, "
+    "-28.3165, next to the rounding edge; the time average over the settled cycle, which "
+    "the logs give whatever the window, is -28.314 (-28.31)"))
 def test_power_error_at_7_50(compared):
     s = compared["segments"][2]
     assert Printed(_rows()[7.5]["reproject"]["mean_power"]).agrees(s["errors"]["mean_power"])
 
 
-def test_json_contract_and_plot(compared, paper_result):
-    code, png = paper_result
-    assert code == 0 and png.stat().st_size > 10_000
+def test_json_contract_and_plot(compared):
+    png = compared["png"]
+    assert png.stat().st_size > 10_000
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for s in compared["segments"]:
         assert {"u_star", "r", "chi", "mounting", "status", "nfom", "errors"} <= set(s)
@@ -160,3 +154,59 @@ def test_bad_input_is_one_line_and_exit_2(short_log, tmp_path, capsys):
         code, out, err = _cli(capsys, "compare", str(path))
         assert code == 2 and out == ""
         assert err.count("\n") == 1 and message in err, err
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_node_run_through_three_speeds_compares_like_tab_romfom(ros_env, tmp_path, capsys):
+    """The sim node itself, `model: both`, U* = 6.8 -> 7.0 -> 7.5 set over ROS while it runs
+    as fast as possible, its log compared offline (issue 6 acceptance)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from ros_harness import NodeProcess, Probe, values
+
+    path = tmp_path / "runs" / "both.mcap"
+    omega_alpha = 1.0                    # 1 tau = 1/U* s: sample_rate 70 Hz ~ every 2 steps
+    node = NodeProcess(ros_env, {"model": "both", "u_star": 6.8, "treatment": "reproject",
+                                 "real_time_factor": 0.0, "sample_rate": 70.0,
+                                 "omega_alpha": omega_alpha, "log_path": str(path)}, tmp_path)
+    probe = None
+    try:
+        node.wait_started()
+        probe = Probe(ros_env)
+        lco = probe.record(DiagnosticStatus, "/nfom/lco")
+        client = probe.parameters()
+
+        def reached(u_star, tau):
+            """The node reports U* = u_star at tau >= ``tau`` (its lco estimate)."""
+            def check():
+                if lco:
+                    v = values(lco[-1][1])
+                    if float(v["u_star"]) == u_star and float(v["tau"]) >= tau:
+                        return float(v["tau"])
+                return None
+            return check
+
+        # each segment runs at least tau_span from the first report of its U*
+        for u_star, tau_span, following in ((6.8, 3000.0, 7.0), (7.0, 2500.0, 7.5),
+                                            (7.5, 2500.0, None)):
+            start = probe.spin_until(reached(u_star, 0.0), 120, f"U* = {u_star}")
+            probe.spin_until(reached(u_star, start + tau_span), 300,
+                             f"tau = {start + tau_span:.0f} at U* = {u_star}")
+            if following is not None:
+                assert probe.set(client, u_star=following)[0].successful
+    finally:
+        if probe is not None:
+            probe.close()
+        assert node.stop() == 0, node.output
+    code, out, _ = _cli(capsys, "compare", str(path), "--json")
+    assert code == 0
+    segments = json.loads(out)["segments"]
+    rows = _rows()
+    assert [s["u_star"] for s in segments] == [6.8, 7.0, 7.5]
+    for s in segments:
+        assert s["status"] == "settled", s
+        assert Printed(rows[s["u_star"]]["alpha_nfom_deg"]).agrees(s["nfom"]["alpha_deg"])
+        for q in QUANTITIES:
+            if (s["u_star"], q) != (7.5, "mean_power"):      # see test_power_error_at_7_50
+                assert Printed(rows[s["u_star"]]["reproject"][q]).agrees(s["errors"][q]), \
+                    (s["u_star"], q, s["errors"][q])

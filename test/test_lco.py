@@ -126,17 +126,12 @@ def test_cli_lco_compare_nrom(capsys):
 
 
 def test_cli_lco_shooting_wired():
-    # --method shooting calls harvester_sim.orbits.lco_shooting; a clear error until it lands
+    # --method shooting goes through harvester_sim.orbits.lco_shooting: same keys plus stability
     out = subprocess.run([sys.executable, "-m", "harvester_sim.cli.main", "lco", "--u-star", "7",
                           "--method", "shooting", "--json"], capture_output=True, text=True,
                          timeout=300)
-    try:
-        from harvester_sim.orbits import lco_shooting  # noqa: F401
-    except ImportError:
-        assert out.returncode == 2 and "not available" in out.stderr
-        assert "Traceback" not in out.stderr
-    else:
-        assert out.returncode == 0, out.stderr
-        payload = json.loads(out.stdout)
-        assert set(LCO_KEYS) - {"blocks"} <= set(payload)
-        assert Printed("3.00").agrees(payload["alpha_deg"])
+    assert out.returncode == 0, out.stderr
+    payload = json.loads(out.stdout)
+    assert set(LCO_KEYS) - {"blocks"} <= set(payload)
+    assert Printed("3.00").agrees(payload["alpha_deg"])
+    assert payload["stable"] is True and len(payload["multipliers"]) == 15

@@ -3,7 +3,6 @@ disk-full and unwritable paths, and the reader on truncated files."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -16,7 +15,8 @@ pytest.importorskip("rclpy")
 pytest.importorskip("mcap")
 
 from harvester_sim.logs import McapLogger, read_log  # noqa: E402
-from harvester_sim.logs.ros2_profile import message_definition, qos_from_yaml  # noqa: E402
+from harvester_sim.logs.ros2_profile import (ROS_DISTRO, message_definition,  # noqa: E402
+                                              qos_from_yaml)
 
 SHARE = Path(sys.prefix) / "share"
 
@@ -86,8 +86,10 @@ def test_read_back_with_rosbags_and_mcap_validation(tmp_path):
             assert summary.schemas[channel.schema_id].encoding == "ros2msg"
             qos = qos_from_yaml(channel.metadata["offered_qos_profiles"])
             assert qos.depth >= 1
+            assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert {k: json.loads(v) for k, v in meta["harvester_sim"].items()} == config
+        assert meta["rosbag2"] == {"ROS_DISTRO": ROS_DISTRO}      # jazzy unless sourced otherwise
 
 
 def test_schema_text_is_the_rosbag2_concatenation(tmp_path):

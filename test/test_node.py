@@ -206,7 +206,8 @@ def test_load_200_changes_at_50_per_second_with_three_subscribers(start, probe):
                      "chi": float(rng.uniform(0.1, 0.5)),
                      "mounting": ["plunge", "pitch", "flap"][i % 3]}[name]
             change = {name: value}
-        futures.append((change, client.set_parameters([Parameter(k, value=v) for k, v in change.items()])))
+        params = [Parameter(k, value=v) for k, v in change.items()]
+        futures.append((change, client.set_parameters(params)))
         while time.monotonic() < t0 + (i + 1) / 50.0:
             probe.executor.spin_once(timeout_sec=0.002)
     accepted = 0
@@ -243,9 +244,10 @@ def test_pause_reset_and_divergence(start, probe):
     probe.spin_until(lambda: clock, 10, "the clock to run")
     (result,) = probe.set(client, divergence_bound=0.01)     # the growing cycle exceeds it
     assert result.successful
-    status = probe.spin_until(
-        lambda: (s := latest_status(diag, "harvester_sim: march")) and s.level == DiagnosticStatus.ERROR and s,
-        20, "the divergence error")
+    def level(wanted):
+        s = latest_status(diag, "harvester_sim: march")
+        return s if s is not None and s.level == wanted else None
+    status = probe.spin_until(lambda: level(DiagnosticStatus.ERROR), 20, "the divergence error")
     assert "diverged" in status.message
     tau_stop = float(values(status)["tau"])
     probe.spin_for(1.5)
@@ -254,8 +256,10 @@ def test_pause_reset_and_divergence(start, probe):
     probe.set(client, divergence_bound=100.0)
     reply = probe.call(Trigger, "/harvester_sim/reset", Trigger.Request())
     assert reply.success
-    probe.spin_until(lambda: (s := latest_status(diag, "harvester_sim: march")) and s.level == DiagnosticStatus.OK
-                     and float(values(s)["tau"]) > tau_stop + 100, 20, "the march to restart")
+    def restarted():
+        s = level(DiagnosticStatus.OK)
+        return s is not None and float(values(s)["tau"]) > tau_stop + 100
+    probe.spin_until(restarted, 20, "the march to restart")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

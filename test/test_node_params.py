@@ -6,6 +6,7 @@ the descriptors and the refusal reasons are checked on an in-process node.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -87,7 +88,8 @@ def test_reduced_state_is_carried_through_the_full_state():
     np.testing.assert_array_equal(live.states["nrom"], z)
     live.apply(*live.candidate({"mounting": "flap"}))            # new basis
     x_full[V] = 0.0
-    np.testing.assert_allclose(live.states["nrom"], live.systems["nrom"].project(x_full), atol=1e-15)
+    expected = live.systems["nrom"].project(x_full)
+    np.testing.assert_allclose(live.states["nrom"], expected, atol=1e-15)
 
 
 def test_staged_changes_are_relative_to_each_other():
@@ -164,8 +166,8 @@ def test_pacer_rebase_keeps_time_continuous():
 
 
 @pytest.fixture
-def node(ros_env, monkeypatch):
-    """An in-process HarvesterNode (logging off) in its own context."""
+def node(ros_env, monkeypatch, tmp_path, request):
+    """An in-process HarvesterNode, paused; logging off, or to tmp_path with param "log"."""
     rclpy = pytest.importorskip("rclpy")
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
@@ -173,10 +175,11 @@ def node(ros_env, monkeypatch):
     from harvester_sim.ros.node import HarvesterNode
     for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR", "AMENT_PREFIX_PATH"):
         monkeypatch.setenv(key, ros_env[key])
+    log_path = str(tmp_path / "run.mcap") if getattr(request, "param", None) == "log" else "''"
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]),
                signal_handler_options=SignalHandlerOptions.NO,
-               args=["--ros-args", "-p", "log_path:=''", "-p", "start_paused:=true"])
+               args=["--ros-args", "-p", f"log_path:={log_path}", "-p", "start_paused:=true"])
     n = HarvesterNode(context=ctx)
     yield n
     n.close()
@@ -214,3 +217,18 @@ def test_node_refuses_and_stays_unchanged(node):
     assert node.march.config["u_star"] == 7.5 and node.applied == 1
     assert BY_NAME["u_star"].check(7.5) is None
     assert node.march.states["nfom"][ALPHA] == 1e-3 and node.march.states["nfom"][XI] == 0.0
+
+
+@pytest.mark.parametrize("node", ["log"], indirect=True)
+def test_a_log_error_shows_on_diagnostics_and_the_march_goes_on(node):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    assert node.log is not None
+    node.log.error = "cannot write log run.mcap: No space left on device"   # as on ENOSPC
+    node.paused = False
+    node._tick()
+    steps = node.march.steps
+    time.sleep(0.05)
+    node._tick()
+    assert node.march.steps > steps
+    (log,) = [s for s in node.diagnostic_statuses() if s.name == "harvester_sim: log"]
+    assert log.level == DiagnosticStatus.ERROR and "No space left" in log.message

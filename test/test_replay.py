@@ -30,11 +30,15 @@ node = rclpy.create_node("listener", parameter_overrides=[
 got = []
 def on_voltage(msg):
     got.append([time.monotonic(), node.get_clock().now().nanoseconds, msg.data])
-node.create_subscription(Float64, topic, on_voltage, QoSProfile(depth=1000))
+node.create_subscription(Float64, topic, on_voltage, QoSProfile(depth=max(expect, 1)))
 print("ready", flush=True)
 deadline = time.monotonic() + 60
 while len(got) < expect and time.monotonic() < deadline:
     rclpy.spin_once(node, timeout_sec=0.05)
+settle = time.monotonic() + 0.3                 # the /clock messages still queued
+while time.monotonic() < settle:
+    rclpy.spin_once(node, timeout_sec=0.05)
+got.append([time.monotonic(), node.get_clock().now().nanoseconds, None])
 json.dump(got, open(out, "w"))
 node.destroy_node()
 rclpy.shutdown()
@@ -63,7 +67,7 @@ def recorder(topic, cls):
         stamp = msg.header.stamp if cls is JointState else msg.stamp
         log.write_serialized(topic, data, stamp.sec * 10**9 + stamp.nanosec)
         counts[topic] += 1
-    node.create_subscription(cls, topic, on_message, QoSProfile(depth=1000), raw=True)
+    node.create_subscription(cls, topic, on_message, QoSProfile(depth=20000), raw=True)
 for topic in expect:
     recorder(topic, ParameterEvent if topic == "/parameter_events" else JointState)
 print("ready", flush=True)
@@ -129,11 +133,17 @@ def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, r
         sub.wait(30)
     finally:
         _stop(sub)
-    got = json.loads(out.read_text())
+    got = json.loads(out.read_text())[:-1]
     assert [g[2] for g in got] == [v for _, v in logged]          # count, values, order
-    wall = got[-1][0] - got[0][0]
-    expected = (logged[-1][0] - logged[0][0]) * 1e-9 / rate
-    assert abs(wall - expected) <= 0.05 * expected, (wall, expected)
+    # receipt times against logged times: a straight line of slope 1/rate (least squares,
+    # so one late delivery does not decide it), and the whole span within 5 % too
+    import numpy as np
+    logged_s = np.array([t for t, _ in logged]) * 1e-9
+    wall = np.array([g[0] for g in got])
+    slope = np.polyfit(logged_s - logged_s[0], wall - wall[0], 1)[0]
+    assert abs(slope * rate - 1.0) <= 0.05, slope
+    span, expected = wall[-1] - wall[0], (logged_s[-1] - logged_s[0]) / rate
+    assert abs(span - expected) <= 0.05 * expected, (span, expected)
 
 
 def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
@@ -148,50 +158,88 @@ def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
         sub.wait(30)
     finally:
         _stop(sub)
-    got = json.loads(out.read_text())
-    assert len(got) == len(logged)
+    *got, final = json.loads(out.read_text())
+    assert [g[2] for g in got] == [v for _, v in logged]
     # the subscriber's clock at each receipt is the logged time of that message, to the
-    # clock period (5 ms wall = 5 ms simulated at rate 1) plus delivery jitter
-    lag = [(t_log - g[1]) * 1e-9 for (t_log, _), g in zip(logged, got)]
-    assert all(g[1] > 0 for g in got)
-    assert max(abs(x) for x in lag[1:]) < 0.05, max(lag)
-    assert [g[1] for g in got] == sorted(g[1] for g in got)
+    # clock period (5 ms at 200 Hz and rate 1); its executor may take a queued /clock
+    # before or after a queued voltage, so the typical (median) lag is what is bounded
+    lag = sorted(abs(t_log - g[1]) * 1e-9 for (t_log, _), g in zip(logged, got))
+    assert lag[len(lag) // 2] < 0.01, lag[len(lag) // 2]
+    assert [g[1] for g in got] == sorted(g[1] for g in got) and got[0][1] > 0
+    # after the replay the clock stands at the log's last simulated time
+    assert final[1] == logged[-1][0]
 
 
-WRITER = r"""
-import sys, time
-from std_msgs.msg import Float64
-from harvester_sim.logs import McapLogger
-log = McapLogger(sys.argv[1], {"model": "nfom"})
-print("ready", flush=True)
-i = 0
-while True:
-    log.write("/voltage", Float64(data=float(i)), i * 1_000_000)
-    i += 1
-    time.sleep(0.0005)
-"""
-
-
-def test_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_path):
+def test_node_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_path):
+    from ros_harness import NodeProcess, Probe
+    from rosgraph_msgs.msg import Clock
     from harvester_sim.logs import read_log
-    path = tmp_path / "killed.mcap"
-    writer = _start(WRITER, [path], ros_env, tmp_path, "writer")
-    time.sleep(2.5)
-    writer.send_signal(signal.SIGKILL)
-    _stop(writer)
-    readable = [m.data for _, m in read_log(path).decode("/voltage")]
+    path = tmp_path / "runs" / "killed.mcap"
+    node = NodeProcess(ros_env, {"real_time_factor": 1.0, "sample_rate": 200.0,
+                                 "log_path": str(path)}, tmp_path)
+    probe = None
+    try:
+        node.wait_started()
+        probe = Probe(ros_env)
+        clock = probe.record(Clock, "/clock")
+        probe.spin_for(3.0)
+        node.stop(signal.SIGKILL)
+        c = clock[-1][1].clock                 # the node's time just before the kill
+        published_until = c.sec * 10**9 + c.nanosec
+    finally:
+        node.stop(signal.SIGKILL)
+        if probe is not None:
+            probe.close()
+    log = read_log(path)
+    assert log.truncated and not log.complete
+    voltages = log.decode("/voltage")
+    readable = [m.data for _, m in voltages]
     assert len(readable) > 100
+    # real time: kill -9 loses at most the last second of the run
+    assert published_until - voltages[-1][0] <= 1_000_000_000
     out = tmp_path / "got.json"
     sub = _start(SUBSCRIBER, ["/voltage", len(readable), out, "0"], ros_env, tmp_path,
                  "listener")
     try:
-        done = _replay(ros_env, path, "--rate", 0)
+        done = _replay(ros_env, path, "--rate", 0, "--topics", "/voltage")
         assert done.returncode == 0, done.stderr
         assert "is truncated" in done.stderr and "played up to" in done.stderr
         sub.wait(30)
     finally:
         _stop(sub)
-    assert [g[2] for g in json.loads(out.read_text())] == readable
+    assert [g[2] for g in json.loads(out.read_text())[:-1]] == readable
+
+
+def test_ctrl_c_stops_cleanly(small_log, ros_env):
+    proc = subprocess.Popen([sys.executable, "-m", "harvester_sim.cli.main", "replay",
+                             str(small_log[0]), "--loop", "--wait", "0"], env=ros_env,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert "messages on" in proc.stderr.readline()
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(15) == 130
+        assert "interrupted after" in proc.stderr.read()
+    finally:
+        _stop(proc)
+
+
+def test_plan_selects_by_time_topic_and_remap(small_log):
+    from harvester_sim.logs import read_log
+    from harvester_sim.logs.replay import parse_remaps, plan
+    path, info = small_log
+    log = read_log(path)
+    whole = plan(log)
+    assert len(whole.messages) == sum(info["counts"].values())
+    first = log.time_range()[0]
+    part = plan(log, start=0.5, duration=1.0, topics=["/n*/voltage"],
+                remap=parse_remaps(["/nrom/voltage:=/rom_v"]))
+    assert set(part.topics) == {"/nfom/voltage", "/rom_v"}
+    times = [t for _, t, _ in part.messages]
+    assert min(times) >= first + 500_000_000 and max(times) < first + 1_500_000_000
+    assert part.topics["/rom_v"]["count"] == part.topics["/nfom/voltage"]["count"] > 50
+    with pytest.raises(ValueError, match="old:=new"):
+        parse_remaps(["/a=/b"])
 
 
 def test_replay_bad_input(small_log, ros_env, tmp_path):

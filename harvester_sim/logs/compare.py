@@ -30,6 +30,8 @@ NFOM_KEYS = ("alpha_deg", "xi", "delta_deg", "v", "mean_power", "period")
 # node's pacing, sampling and logging parameters do not)
 PHYSICS = ("model", "u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref", "dt",
            "omega_alpha")
+TOPICS = ("/state", "/nfom/state", "/nrom/state", "/parameter_events")
+"""The topics the comparison reads."""
 # ParameterValue.type -> field (rcl_interfaces/msg/ParameterType)
 _VALUE_FIELD = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
                 5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
@@ -44,7 +46,8 @@ def _stamp_ns(stamp) -> int:
 def parameter_timeline(log) -> list[tuple[int, dict]]:
     """``[(sim_time_ns, {name: value})]``: the initial config at the log's first time,
     then every accepted change on /parameter_events."""
-    start = log.time_range()[0] if log.messages else 0
+    span = log.time_range()
+    start = span[0] if span else 0
     timeline = [(start, dict(log.config))]
     if "/parameter_events" in log.topic_channels():
         for _, event in log.decode("/parameter_events"):
@@ -77,7 +80,7 @@ def segments_of(timeline) -> list[dict]:
 
 
 def _states(log, topic):
-    """Times (ns), tau and full states from a /state JointState topic."""
+    """Times (ns, the header stamps), tau (effort[0]) and full states of a /state topic."""
     rows = log.decode(topic)
     if not rows:
         raise ValueError(f"{log.path}: topic {topic} has no messages")
@@ -87,23 +90,20 @@ def _states(log, topic):
     x = np.array([m.position[:width] for _, m in rows], dtype=float)
     tau = (np.array([m.effort[0] for _, m in rows], dtype=float)
            if all(len(m.effort) for _, m in rows) else None)
-    return {"t_ns": t, "tau": tau, "x": x}
+    return {"t_ns": t, "tau": tau, "x": x, "reduced": any(n.startswith("z") for n in names)}
 
 
 def runs_of(log) -> dict:
     """{"nfom" | "nrom": states} found in one log (model both, or one model on /state)."""
     topics = log.topic_channels()
-    runs = {}
-    for model in ("nfom", "nrom"):
-        if f"/{model}/state" in topics:
-            runs[model] = _states(log, f"/{model}/state")
+    runs = {model: _states(log, f"/{model}/state") for model in ("nfom", "nrom")
+            if f"/{model}/state" in topics}
     if not runs and "/state" in topics:
+        states = _states(log, "/state")
         model = str(log.config.get("model", "")).lower()
-        if model not in ("nfom", "nrom"):
-            names = log.decode("/state")[:1]
-            model = "nrom" if names and any(n.startswith("z") for n in names[0][1].name) \
-                else "nfom"
-        runs[model] = _states(log, "/state")
+        if model not in ("nfom", "nrom"):       # no config: an NROM state lists z1..zq
+            model = "nrom" if states["reduced"] else "nfom"
+        runs[model] = states
     if not runs:
         raise ValueError(f"{log.path}: no /state, /nfom/state or /nrom/state topic "
                          "(the comparison needs the logged full states)")
@@ -154,6 +154,26 @@ def settle(tau, x, *, mounting):
     return ("decayed" if falling.all() else "unsettled"), None
 
 
+def _time_mean_power(t, v, *, chi, r, mounting):
+    """Time average of chi v^2 / r (Eq. (power)) between the first and last upward zero
+    crossing of v, by the trapezoid rule, and its common-reference value.
+
+    The node samples at instants of simulated time, not every step, so the spacing of
+    logged samples in tau varies; a plain sample mean (the paper's, for the uniform steps
+    of a march) would weight parts of the cycle unevenly. On uniform samples the two
+    agree to the window-end term, O(1/samples)."""
+    from ..march.measure import upward_crossings
+    from ..model.nfom import power_reference_factor
+
+    c = upward_crossings(t, v)
+    inside = (t > c[0]) & (t < c[-1])
+    tt = np.concatenate(([c[0]], t[inside], [c[-1]]))
+    vv = np.concatenate(([0.0], v[inside], [0.0]))        # v = 0 at the crossings
+    p = chi * vv ** 2 / r
+    mean = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(tt)) / (c[-1] - c[0]))
+    return mean, mean * power_reference_factor(mounting)
+
+
 def measure_segment(states, segment) -> dict:
     """Status and measurement of one model in one segment."""
     from ..march.measure import measure_cycle
@@ -174,7 +194,12 @@ def measure_segment(states, segment) -> dict:
         if m is None:
             out["status"] = "unsettled"
         else:
+            if m["mean_power"] is not None:
+                m["mean_power"], m["mean_power_ref"] = _time_mean_power(
+                    tau[window], x[window, V], chi=chi, r=r, mounting=mounting)
             out["measure"] = m
+            if m.get("period_two"):
+                out["status"] = "period-two"
     return out
 
 
@@ -197,9 +222,11 @@ def compare(logs) -> dict:
 
     ``logs`` are :class:`~harvester_sim.logs.reader.Log` objects. Returns
     ``{"segments": [...]}`` with, per segment, the case (u_star, r, chi, mounting, plus
-    treatment/basis/u_ref when known), ``status``, the NFOM amplitudes ``nfom`` and the
-    NROM ``errors`` in per cent (None where not settled); the per-model status and raw
-    measurements under ``nfom_status``, ``nrom_status`` and ``nrom``.
+    treatment/basis/u_ref when known), ``status`` (settled, period-two, unsettled,
+    decayed, or nfom-decayed / nrom-decayed when only one model has a limit cycle), the
+    NFOM amplitudes ``nfom`` and the NROM ``errors`` in per cent (None where not both
+    settled); the per-model status and raw measurements under ``nfom_status``,
+    ``nrom_status`` and ``nrom``.
     """
     sources = []          # (model, states, segments)
     for log in logs:
@@ -225,13 +252,15 @@ def compare(logs) -> dict:
         rom = measure_segment(rom_states, rom_segs[match])
         fm, rm = fom["measure"], rom["measure"]
         both = fm is not None and rm is not None
+        statuses = (fom["status"], rom["status"])
         if both:
-            status = "period-two" if "period-two" in (fom["status"], rom["status"]) \
-                else "settled"
-        elif "unsettled" in (fom["status"], rom["status"]):
+            status = "period-two" if "period-two" in statuses else "settled"
+        elif "unsettled" in statuses:
             status = "unsettled"
-        else:
+        elif statuses == ("decayed", "decayed"):
             status = "decayed"
+        else:                       # a limit cycle in one model only (e.g. a spurious one)
+            status = "nfom-decayed" if fom["status"] == "decayed" else "nrom-decayed"
         row = {**case,
                **{k: rom_segs[match]["params"].get(k) for k in ("treatment", "basis", "u_ref")
                   if k in rom_segs[match]["params"]},

@@ -22,7 +22,8 @@ class Log:
     """The readable content of one MCAP log.
 
     ``messages`` are ``(channel_id, log_time_ns, sequence, data)`` in file order (our
-    writer writes in simulated-time order); ``channels`` map id -> mcap Channel,
+    writer writes in simulated-time order), of the topics asked for; ``counts`` channel
+    id -> (count, first, last log time) of all; ``channels`` map id -> mcap Channel,
     ``schemas`` id -> mcap Schema; ``metadata`` name -> {key: value}.
     """
 
@@ -33,6 +34,7 @@ class Log:
     channels: dict = field(default_factory=dict)
     metadata: dict = field(default_factory=dict)
     messages: list = field(default_factory=list)
+    counts: dict = field(default_factory=dict)
     complete: bool = False
     truncated: str | None = None
     size: int = 0
@@ -56,22 +58,22 @@ class Log:
         return self.schemas[channel.schema_id].name
 
     def topics(self) -> dict:
-        """topic -> {"type", "count", "first_ns", "last_ns"} (counts of readable messages)."""
-        stats = {c.id: {"type": self.schemas[c.schema_id].name if c.schema_id in self.schemas
-                        else "", "count": 0, "first_ns": None, "last_ns": None}
-                 for c in self.channels.values()}
-        for channel_id, t, _, _ in self.messages:
-            s = stats[channel_id]
-            s["count"] += 1
-            s["first_ns"] = t if s["first_ns"] is None else min(s["first_ns"], t)
-            s["last_ns"] = t if s["last_ns"] is None else max(s["last_ns"], t)
-        return {self.channels[cid].topic: s for cid, s in stats.items()}
+        """topic -> {"type", "count", "first_ns", "last_ns"} over every readable message
+        (kept in ``messages`` or not)."""
+        out = {}
+        for c in self.channels.values():
+            count, first, last = self.counts.get(c.id, (0, None, None))
+            out[c.topic] = {"type": self.schemas[c.schema_id].name
+                            if c.schema_id in self.schemas else "",
+                            "count": count, "first_ns": first, "last_ns": last}
+        return out
 
     def time_range(self) -> tuple[int, int] | None:
-        if not self.messages:
+        """(first, last) log time over every readable message."""
+        spans = [(first, last) for _, first, last in self.counts.values()]
+        if not spans:
             return None
-        times = [m[1] for m in self.messages]
-        return min(times), max(times)
+        return min(s[0] for s in spans), max(s[1] for s in spans)
 
     def select(self, topics=None) -> list:
         """Messages (in log-time order, stable) on ``topics`` (None = all)."""
@@ -102,8 +104,9 @@ class Log:
         return out
 
 
-def read_log(path) -> Log:
-    """Read every readable record of the MCAP file ``path``.
+def read_log(path, topics=None) -> Log:
+    """Read every readable record of the MCAP file ``path``, keeping the messages of
+    ``topics`` (None = all; the others are only counted).
 
     Raises ValueError (one line) if the file is missing or not MCAP. A truncated file is
     not an error: its readable part is returned with ``truncated`` set.
@@ -124,6 +127,8 @@ def read_log(path) -> Log:
         stream.seek(0)
         reader = StreamReader(stream, emit_chunks=True, validate_crcs=True)
         good = len(MCAP_MAGIC)
+        wanted = None if topics is None else set(topics)
+        keep = None if topics is None else set()
 
         def take(record):
             if isinstance(record, Header):
@@ -132,9 +137,14 @@ def read_log(path) -> Log:
                 log.schemas[record.id] = record
             elif isinstance(record, Channel):
                 log.channels[record.id] = record
+                if keep is not None and record.topic in wanted:
+                    keep.add(record.id)
             elif isinstance(record, Message):
-                log.messages.append((record.channel_id, record.log_time, record.sequence,
-                                     record.data))
+                cid, t = record.channel_id, record.log_time
+                count, first, last = log.counts.get(cid, (0, t, t))
+                log.counts[cid] = (count + 1, min(first, t), max(last, t))
+                if keep is None or cid in keep:
+                    log.messages.append((cid, t, record.sequence, record.data))
             elif isinstance(record, Metadata):
                 log.metadata[record.name] = dict(record.metadata)
 
@@ -155,6 +165,6 @@ def read_log(path) -> Log:
                                  f"({type(exc).__name__ or 'damaged record'})")
         if not log.complete and log.truncated is None:
             log.truncated = f"ended at byte {good} of {size} (no footer)"
-    if log.profile not in ("ros2", "") and not log.messages:
+    if log.profile not in ("ros2", "") and not log.counts:
         raise ValueError(f"{path}: MCAP profile {log.profile!r} is not ros2")
     return log

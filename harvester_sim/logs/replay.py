@@ -2,8 +2,9 @@
 
 Every logged message is republished from its serialized CDR bytes (no decoding) on its
 topic (optionally remapped), with the QoS it was offered with (``offered_qos_profiles``),
-at its logged simulated-time spacing divided by ``rate`` (0: as fast as the subscribers
-acknowledge). ``clock`` publishes /clock with the log's simulated time, so subscribers with
+at its logged simulated-time spacing divided by ``rate`` (0: back to back, with keep-all
+history so that reliable DDS holds each sample until the subscribers acknowledge it: as
+fast as they take). ``clock`` publishes /clock with the log's simulated time, so subscribers with
 ``use_sim_time`` see the run's own time. A truncated log plays up to its last complete
 chunk. A topic whose logged definition differs from the local one (another message
 version) is not played: the bytes would not mean the same thing.
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import fnmatch
 import importlib
+import math
 import re
 import time
 from dataclasses import dataclass, field
@@ -20,7 +22,7 @@ from .reader import Log
 from .ros2_profile import message_definition, split_type
 
 CLOCK_TOPIC = "/clock"
-ACK_KEEP_ALL = 50            # rate 0, keep_all history: wait for acks this often
+MATCH_SETTLE = 0.5            # s after the first match before playing
 
 
 def _normalised(definition: str) -> str:
@@ -112,6 +114,13 @@ def plan(log: Log, *, start: float = 0.0, duration: float | None = None, topics=
     return Plan(messages, out_topics, skipped, messages[0][1], messages[-1][1])
 
 
+def check_options(rate: float, clock: float | None) -> None:
+    if not rate >= 0:
+        raise ValueError(f"--rate must be >= 0, got {rate:g}")
+    if clock is not None and not clock > 0:
+        raise ValueError(f"--clock frequency must be > 0, got {clock:g}")
+
+
 def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None = None,
          wait: float = 2.0, progress=None, node_name: str = "harvester_sim_replay",
          args=None) -> dict:
@@ -121,15 +130,13 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
     (``interrupted`` in the returned statistics)."""
     import rclpy
     from rclpy.duration import Duration
+    from rclpy.qos import HistoryPolicy
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
 
     from .ros2_profile import qos_from_yaml
 
-    if rate < 0:
-        raise ValueError(f"--rate must be >= 0, got {rate:g}")
-    if clock is not None and not clock > 0:
-        raise ValueError(f"--clock frequency must be > 0, got {clock:g}")
+    check_options(rate, clock)
     context = rclpy.Context()
     rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     stats = {"published": 0, "loops": 0, "interrupted": False, "wall_s": 0.0,
@@ -137,55 +144,62 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
     node = None
     try:
         node = rclpy.create_node(node_name, context=context)
-        pubs = {name: node.create_publisher(_local_class(info["type"]), name,
-                                            qos_from_yaml(info["qos"]))
-                for name, info in p.topics.items()}
+        pubs = {}
+        for name, info in p.topics.items():
+            qos = qos_from_yaml(info["qos"])
+            if rate == 0:      # keep every sample until acknowledged: DDS paces the burst
+                qos.history = HistoryPolicy.KEEP_ALL
+            pubs[name] = node.create_publisher(_local_class(info["type"]), name, qos)
         clock_pub = node.create_publisher(Clock, CLOCK_TOPIC, 10) if clock else None
         deadline = time.monotonic() + wait
         while time.monotonic() < deadline and any(
                 pub.get_subscription_count() == 0 for pub in pubs.values()):
             time.sleep(0.02)
+        if any(pub.get_subscription_count() for pub in pubs.values()):
+            # our side has matched; give the subscribers' side time to match us too,
+            # or a reader may drop the first samples of an unknown writer
+            time.sleep(min(wait, MATCH_SETTLE))
         total = len(p.messages)
+        period = 1.0 / clock if clock else None
         begin = time.monotonic()
-        last_progress = last_clock = 0.0
-        # rate 0: wait for the acks before the publisher's history (keep_last depth) can
-        # overwrite a sample that a reliable subscriber has not received yet
-        from rclpy.qos import HistoryPolicy
-        ack_every = {name: max(1, pub.qos_profile.depth // 2)
-                     if pub.qos_profile.history != HistoryPolicy.KEEP_ALL else ACK_KEEP_ALL
-                     for name, pub in pubs.items()}
-        since_ack = dict.fromkeys(pubs, 0)
+        last_progress = 0.0
+        last_clock = -math.inf
+
+        def publish_clock(sim_ns: int) -> None:
+            nonlocal last_clock
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(int(sim_ns), 1_000_000_000)
+            clock_pub.publish(msg)
+            last_clock = time.monotonic()
+
         while True:
             wall0 = time.monotonic()
             for i, (name, t, data) in enumerate(p.messages):
                 if rate > 0:
                     target = wall0 + (t - p.start_ns) * 1e-9 / rate
-                    while (delay := target - time.monotonic()) > 0:
-                        time.sleep(min(delay, 0.05))
-                now = time.monotonic()
-                if clock_pub is not None and (now - last_clock >= 1.0 / clock or i == 0):
-                    msg = Clock()
-                    msg.clock.sec, msg.clock.nanosec = divmod(t, 1_000_000_000)
-                    clock_pub.publish(msg)
-                    last_clock = now
+                    while (delay := target - (now := time.monotonic())) > 0:
+                        if period is not None and now - last_clock >= period:
+                            # between messages the clock runs on at the playback rate
+                            publish_clock(p.start_ns + (now - wall0) * rate * 1e9)
+                        time.sleep(min(delay, 0.05, period or 0.05))
+                if period is not None and time.monotonic() - last_clock >= period:
+                    publish_clock(t)
                 pubs[name].publish(data)
                 stats["published"] += 1
                 stats["topics"][name] += 1
-                if rate == 0:
-                    since_ack[name] += 1
-                    if since_ack[name] >= ack_every[name]:
-                        pubs[name].wait_for_all_acked(Duration(seconds=5))
-                        since_ack[name] = 0
+                now = time.monotonic()
                 if progress is not None and now - last_progress >= 0.2:
                     progress(i + 1, total)
                     last_progress = now
+            if period is not None:
+                publish_clock(p.end_ns)          # the clock ends at the last logged time
             stats["loops"] += 1
             if progress is not None:
                 progress(total, total)
             if not loop:
                 break
         for pub in pubs.values():        # let reliable subscribers get the tail
-            pub.wait_for_all_acked(Duration(seconds=2))
+            pub.wait_for_all_acked(Duration(seconds=5))
         stats["wall_s"] = time.monotonic() - begin
     except KeyboardInterrupt:
         stats["interrupted"] = True

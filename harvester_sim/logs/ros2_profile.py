@@ -7,10 +7,15 @@ Foxglove, PlotJuggler and ``rosbags`` open our logs:
   not seen before (depth first, in sorted order), by a newline, a line of 80 ``=``, a line
   ``MSG: pkg/Type`` and that type's text (rosbag2_cpp LocalMessageDefinitionSource);
 * the ``offered_qos_profiles`` channel metadata is a YAML list of profiles with policies
-  spelled as strings (rosbag2 QoS YAML version 9) and durations as ``{sec, nsec}``.
+  spelled as strings (rosbag2 QoS YAML version 9) and durations as ``{sec, nsec}``;
+* ``topic_type_hash`` is the type's RIHS01 hash (from the installed type description), and
+  a ``rosbag2`` metadata record names the ROS distribution (``ROS_DISTRO``), which tells a
+  rosbag2 reader which QoS YAML version to expect.
 """
 from __future__ import annotations
 
+import json
+import os
 import re
 import sys
 from functools import lru_cache
@@ -47,6 +52,23 @@ def _share_dirs(package: str) -> list[Path]:
         pass
     dirs.append(Path(sys.prefix) / "share" / package)
     return dirs
+
+
+ROS_DISTRO = os.environ.get("ROS_DISTRO") or "jazzy"    # the wheels of requirements.txt
+
+
+@lru_cache(maxsize=None)
+def type_hash(type_name: str) -> str:
+    """The RIHS01 type hash of ``type_name`` ("" when no type description is installed)."""
+    package, name = split_type(type_name)
+    full = f"{package}/msg/{name}"
+    for share in _share_dirs(package):
+        path = share / "msg" / f"{name}.json"
+        if path.is_file():
+            for entry in json.loads(path.read_text(encoding="utf-8")).get("type_hashes", []):
+                if entry.get("type_name") == full:
+                    return entry.get("hash_string", "")
+    return ""
 
 
 @lru_cache(maxsize=None)
@@ -105,8 +127,7 @@ def qos_profile_dict(qos=None) -> dict:
     automatic: the values the DDS layer reports to a recorder for such a publisher.
     """
     if qos is None:
-        qos_d = dict(DEFAULT_QOS)
-        return {**qos_d, "deadline": dict(INFINITE), "lifespan": dict(INFINITE),
+        return {**DEFAULT_QOS, "deadline": dict(INFINITE), "lifespan": dict(INFINITE),
                 "liveliness": "automatic", "liveliness_lease_duration": dict(INFINITE),
                 "avoid_ros_namespace_conventions": False}
     return {"history": _policy(qos.history, "keep_last"), "depth": int(qos.depth),

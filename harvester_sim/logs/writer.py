@@ -3,7 +3,8 @@
 Schemas are ``ros2msg`` definitions named ``pkg/msg/Type``, messages are CDR, every
 channel carries ``offered_qos_profiles`` (see :mod:`.ros2_profile`), and a metadata
 record ``harvester_sim`` holds the run configuration (values JSON-encoded), so the file is
-self-describing and opens in ``ros2 bag play``, Foxglove, PlotJuggler and ``rosbags``.
+self-describing and opens in ``ros2 bag play``, Foxglove, PlotJuggler and ``rosbags``
+(channel ``topic_type_hash`` and the ``rosbag2`` record as rosbag2 writes them).
 
 Nothing is lost and the caller never waits on the disk: ``write`` only queues the
 serialized message; a background thread moves the queue into the MCAP writer and closes a
@@ -21,7 +22,7 @@ import threading
 from pathlib import Path
 
 from .cdr import serialize
-from .ros2_profile import message_definition, qos_yaml, split_type
+from .ros2_profile import ROS_DISTRO, message_definition, qos_yaml, split_type, type_hash
 
 METADATA_NAME = "harvester_sim"
 
@@ -43,8 +44,7 @@ class McapLogger:
     """
 
     def __init__(self, path, config: dict, *, flush_interval: float = 1.0):
-        from mcap.writer import CompressionType, Writer
-        from mcap.writer import LIBRARY_IDENTIFIER
+        from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
         from .. import __version__
 
@@ -69,6 +69,7 @@ class McapLogger:
         with self._lock:
             self._guard(self._writer.start, profile="ros2",
                         library=f"harvester_sim {__version__}; {LIBRARY_IDENTIFIER}")
+            self._guard(self._writer.add_metadata, "rosbag2", {"ROS_DISTRO": ROS_DISTRO})
             self._guard(self._writer.add_metadata, METADATA_NAME,
                         {str(k): json.dumps(v, default=str) for k, v in config.items()})
         self._thread = threading.Thread(target=self._run, name="mcap-flush", daemon=True)
@@ -89,7 +90,8 @@ class McapLogger:
                     self._writer.register_schema, type_name, "ros2msg", definition) or 0
             self._channels[topic] = self._guard(
                 self._writer.register_channel, topic, "cdr", self._schemas[type_name],
-                {"offered_qos_profiles": qos_yaml(qos)}) or 0
+                {"offered_qos_profiles": qos_yaml(qos),
+                 "topic_type_hash": type_hash(type_name)}) or 0
 
     def write(self, topic: str, msg, sim_time_ns: int) -> None:
         """Log an rclpy message instance (serialized by rclpy, cut to its exact CDR

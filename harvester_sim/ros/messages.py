@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from ..model.system import ALPHA, DELTA, DELTA_DOT, FULL_STATE_NAMES, V, XI, XI_DOT
+from ..model.system import DELTA, DELTA_DOT, FULL_STATE_NAMES, V, XI, XI_DOT
 
 JOINTS = ("plunge", "pitch", "flap")
 LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
@@ -73,10 +73,11 @@ def _text(value) -> str:
     return str(value)
 
 
-def status(name: str, level: str, message: str, values: dict, hardware_id: str = "") -> DiagnosticStatus:
+def status(name: str, level: str, message: str, values: dict,
+           hardware_id: str = "") -> DiagnosticStatus:
+    pairs = [KeyValue(key=str(k), value=_text(v)) for k, v in values.items()]
     return DiagnosticStatus(level=LEVELS[level], name=name, message=message,
-                            hardware_id=hardware_id,
-                            values=[KeyValue(key=str(k), value=_text(v)) for k, v in values.items()])
+                            hardware_id=hardware_id, values=pairs)
 
 
 LCO_KEYS = ("alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
@@ -104,7 +105,8 @@ def clock(sim_time_s: float) -> Clock:
     return Clock(clock=stamp(sim_time_s))
 
 
-def parameter_event(node: str, values: dict, sim_time_s: float, new: bool = False) -> ParameterEvent:
+def parameter_event(node: str, values: dict, sim_time_s: float,
+                    new: bool = False) -> ParameterEvent:
     """An accepted change (or, with ``new``, the initial values), stamped with simulated time."""
     params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
     msg = ParameterEvent(stamp=stamp(sim_time_s), node=node)

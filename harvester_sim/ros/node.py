@@ -31,14 +31,15 @@ from .pacing import Pacer
 from .parameters import PARAMETERS, check, defaults, descriptor
 
 TICK = 0.01                 # wall seconds between marches
-FAST_BUDGET = 0.01          # wall seconds of stepping per tick when unpaced (longer starves services)
+FAST_BUDGET = 0.01          # wall seconds of stepping per tick when unpaced (more starves services)
 MAX_TICK_COMPUTE = 0.5      # a paced tick owing more than this much work is a missed deadline
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
 SAMPLE_QOS = QoSProfile(depth=100)  # bursts of samples when running faster than real time
-TOPICS = (("voltage", "std_msgs/msg/Float64"), ("power", "std_msgs/msg/Float64"),
-          ("joint_states", "sensor_msgs/msg/JointState"), ("state", "sensor_msgs/msg/JointState"),
-          ("lco", "diagnostic_msgs/msg/DiagnosticStatus"))
+TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
+          ("joint_states", messages.JointState), ("state", messages.JointState),
+          ("lco", messages.DiagnosticStatus))
+"""Per-model topics, relative to the namespace (under nfom/ and nrom/ for model both)."""
 
 
 class HarvesterNode(Node):
@@ -53,7 +54,7 @@ class HarvesterNode(Node):
 
         several = len(self.march.systems) > 1
         self.pubs = {name: {topic: self.create_publisher(
-            _msg_class(kind), f"{name}/{topic}" if several else topic, SAMPLE_QOS)
+            kind, f"{name}/{topic}" if several else topic, SAMPLE_QOS)
             for topic, kind in TOPICS} for name in self.march.systems}
         self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
         self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
@@ -69,7 +70,7 @@ class HarvesterNode(Node):
         self.pacer = Pacer(self.rtf, now, self.march.sim_time)
         self.capacity = 20000.0                     # steps per wall second, measured
         self.sample_anchor, self.next_sample = self.march.sim_time, 1
-        self.missed = self.ticks = 0
+        self.missed = 0
         self.max_lag_steps = 0.0
         self.reported_fault = None
         self._last_lco = self._last_diag = now
@@ -105,9 +106,9 @@ class HarvesterNode(Node):
         config = {**self.values, "package_version": __version__,
                   "node": self.get_fully_qualified_name()}
         log = McapLogger(path, config)
-        for name, pubs in self.pubs.items():
+        for pubs in self.pubs.values():
             for topic, kind in TOPICS:
-                log.add_channel(pubs[topic].topic_name, kind, SAMPLE_QOS)
+                log.add_channel(pubs[topic].topic_name, _type_name(kind), SAMPLE_QOS)
         log.add_channel("/clock", "rosgraph_msgs/msg/Clock")
         log.add_channel("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
         log.add_channel("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
@@ -204,7 +205,6 @@ class HarvesterNode(Node):
         elapsed = time.perf_counter() - start
         if n >= 50 and elapsed > 0:
             self.capacity = 0.8 * self.capacity + 0.2 * n / elapsed
-        self.ticks += 1
         if len(chunk):
             self._publish_samples(chunk)
             self._publish(self.clock_pub, messages.clock(self.march.sim_time), self.march.sim_time)
@@ -241,6 +241,11 @@ class HarvesterNode(Node):
             self._publish(pubs["lco"], msg, t)
 
     def _publish_diagnostics(self) -> None:
+        t = self.march.sim_time
+        self._publish(self.diag_pub, messages.diagnostics(self.diagnostic_statuses(), t), t)
+
+    def diagnostic_statuses(self) -> list:
+        """march (timing, case), one per model (flutter margin), log."""
         now, t, steps = time.monotonic(), self.march.sim_time, self.march.steps
         wall0, t0, steps0 = self._diag_mark
         if now - wall0 > 0.2:
@@ -277,7 +282,7 @@ class HarvesterNode(Node):
             statuses.append(messages.status(
                 "harvester_sim: log", "error" if self.log.error else "ok",
                 self.log.error or "logging", {"path": str(self.log.path)}, fqn))
-        self._publish(self.diag_pub, messages.diagnostics(statuses, t), t)
+        return statuses
 
     def close(self) -> None:
         """Finish the log (summary and index)."""
@@ -286,9 +291,9 @@ class HarvesterNode(Node):
             self.log = None
 
 
-def _msg_class(type_name: str):
-    package, _, name = type_name.split("/")
-    return getattr(__import__(f"{package}.msg", fromlist=[name]), name)
+def _type_name(kind) -> str:
+    """``std_msgs/msg/Float64`` of a generated message class."""
+    return f"{kind.__module__.split('.')[0]}/msg/{kind.__name__}"
 
 
 class Terminated(Exception):

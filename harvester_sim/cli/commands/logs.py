@@ -44,9 +44,9 @@ def register(sub) -> None:
     p.set_defaults(func=run_replay)
 
 
-def _read(path, allow_truncated=True):
+def _read(path, allow_truncated=True, topics=None):
     from ...logs import read_log
-    log = read_log(path)
+    log = read_log(path, topics)
     if log.truncated and not allow_truncated:
         raise ValueError(f"{path} is truncated ({log.truncated}); use --allow-truncated "
                          "to compare its readable part")
@@ -54,8 +54,9 @@ def _read(path, allow_truncated=True):
 
 
 def run_compare(args) -> int:
-    from ...logs.compare import compare, plot, public, table
-    logs = [_read(path, args.allow_truncated) for path in [args.log, args.other] if path]
+    from ...logs.compare import TOPICS, compare, plot, public, table
+    logs = [_read(path, args.allow_truncated, TOPICS) for path in [args.log, args.other]
+            if path]
     result = compare(logs)
     if args.plot:
         plot(result, args.plot)
@@ -69,14 +70,14 @@ def _seconds(ns):
 def info_payload(log) -> dict:
     from ...logs.compare import parameter_timeline
     span = log.time_range()
-    timeline = parameter_timeline(log) if log.messages else [(0, log.config)]
+    timeline = parameter_timeline(log)
     return {
         "path": str(log.path), "profile": log.profile, "library": log.library,
         "complete": log.complete, "truncated": log.truncated, "size": log.size,
         "start_s": _seconds(span[0]) if span else None,
         "end_s": _seconds(span[1]) if span else None,
         "duration_s": _seconds(span[1] - span[0]) if span else 0.0,
-        "messages": len(log.messages),
+        "messages": sum(n for n, _, _ in log.counts.values()),
         "topics": {topic: {"type": s["type"], "count": s["count"],
                            "first_s": _seconds(s["first_ns"]), "last_s": _seconds(s["last_ns"]),
                            "qos": log.topic_channels()[topic].metadata.get(
@@ -88,7 +89,7 @@ def info_payload(log) -> dict:
 
 
 def run_info(args) -> int:
-    log = _read(args.log)
+    log = _read(args.log, topics=("/parameter_events",))
     payload = info_payload(log)
 
     def text():
@@ -114,7 +115,8 @@ def run_info(args) -> int:
 
 
 def run_replay(args) -> int:
-    from ...logs.replay import CLOCK_TOPIC, parse_remaps, plan, play
+    from ...logs.replay import CLOCK_TOPIC, check_options, parse_remaps, plan, play
+    check_options(args.rate, args.clock)
     log = _read(args.log)
     p = plan(log, start=args.start, duration=args.duration, topics=args.topics,
              remap=parse_remaps(args.remap), exclude=(CLOCK_TOPIC,) if args.clock else ())
