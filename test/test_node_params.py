@@ -219,6 +219,17 @@ def test_node_refuses_and_stays_unchanged(node):
     assert node.march.states["nfom"][ALPHA] == 1e-3 and node.march.states["nfom"][XI] == 0.0
 
 
+def test_an_integer_for_a_double_is_taken_as_the_double(node):
+    # what `ros2 param set /harvester_sim u_star 8` sends
+    from rclpy.parameter import Parameter
+    (result,) = node.set_parameters([Parameter("u_star", Parameter.Type.INTEGER, 8)])
+    assert result.successful, result.reason
+    value = node.get_parameter("u_star")
+    assert value.type_ == Parameter.Type.DOUBLE and value.value == 8.0
+    (result,) = node.set_parameters([Parameter("u_star", Parameter.Type.INTEGER, 50)])
+    assert not result.successful and "out of range" in result.reason
+
+
 @pytest.mark.parametrize("node", ["log"], indirect=True)
 def test_a_log_error_shows_on_diagnostics_and_the_march_goes_on(node):
     from diagnostic_msgs.msg import DiagnosticStatus

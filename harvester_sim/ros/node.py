@@ -12,14 +12,16 @@ from __future__ import annotations
 import math
 import signal
 import sys
+import threading
 import time
 
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
@@ -35,6 +37,7 @@ FAST_BUDGET = 0.01          # wall seconds of stepping per tick when unpaced (mo
 MAX_TICK_COMPUTE = 0.5      # a paced tick owing more than this much work is a missed deadline
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
+STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
 SAMPLE_QOS = QoSProfile(depth=100)  # bursts of samples when running faster than real time
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
           ("joint_states", messages.JointState), ("state", messages.JointState),
@@ -64,6 +67,7 @@ class HarvesterNode(Node):
         self.log = self._open_log(self.values["log_path"])
         self._pending: list[tuple[dict, dict, dict | None]] = []
         self.accepted = self.applied = 0
+        self.add_pre_set_parameters_callback(_integers_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         now = time.monotonic()
@@ -73,7 +77,7 @@ class HarvesterNode(Node):
         self.missed = 0
         self.max_lag_steps = 0.0
         self.reported_fault = None
-        self._last_lco = self._last_diag = now
+        self._last_lco = self._last_diag = self._last_status = now
         self._diag_mark = (now, self.march.sim_time, self.march.steps)
         self.achieved = (0.0, 0.0)                  # real-time factor, steps per second
         self.create_timer(TICK, self._tick)
@@ -235,10 +239,21 @@ class HarvesterNode(Node):
         t = self.march.sim_time
         case = {k: self.march.config[k] for k in ("u_star", "chi", "r", "mounting")}
         case["tau"] = self.march.tau
+        report = time.monotonic() - self._last_status >= STATUS_PERIOD
+        lines = []
         for name, pubs in self.pubs.items():
-            msg = messages.lco(self.march.lco(name), {"model": name, **case},
-                               self.get_fully_qualified_name())
+            estimate = self.march.lco(name)
+            msg = messages.lco(estimate, {"model": name, **case}, self.get_fully_qualified_name())
             self._publish(pubs["lco"], msg, t)
+            if report and estimate is not None:
+                lines.append(f"{name} alpha {estimate['alpha_deg']:.3f} deg, v {estimate['v']:.4f}, "
+                             f"<p> {estimate['mean_power']:.3e}"
+                             f"{' (settled)' if estimate['settled'] else ''}")
+        if report:
+            # a terminal user sees the harvester working without a subscriber
+            self._last_status = time.monotonic()
+            self.get_logger().info(f"tau {self.march.tau:.0f}, U* {case['u_star']:g}: "
+                                   + ("; ".join(lines) or "no whole cycle yet"))
 
     def _publish_diagnostics(self) -> None:
         t = self.march.sim_time
@@ -291,17 +306,17 @@ class HarvesterNode(Node):
             self.log = None
 
 
+def _integers_as_doubles(params: list[Parameter]) -> list[Parameter]:
+    """``ros2 param set /harvester_sim u_star 7`` sends an integer: take it as the double
+    it means (rclpy would refuse the type before the node could say why)."""
+    doubles = {spec.name for spec in PARAMETERS if type(spec.default) is float}
+    return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            if p.name in doubles and p.type_ == Parameter.Type.INTEGER else p for p in params]
+
+
 def _type_name(kind) -> str:
     """``std_msgs/msg/Float64`` of a generated message class."""
     return f"{kind.__module__.split('.')[0]}/msg/{kind.__name__}"
-
-
-class Terminated(Exception):
-    """SIGTERM, turned into an exception so that the log is finished like on Ctrl-C."""
-
-
-def _terminate(signum, frame):
-    raise Terminated()
 
 
 def main(args: list[str] | None = None) -> int:
@@ -309,17 +324,23 @@ def main(args: list[str] | None = None) -> int:
 
     Exit status 0 after SIGINT/SIGTERM (log finished), 2 on a bad configuration.
     """
-    # rclpy handles SIGINT; SIGTERM is ours (the 10 ms timer wakes the executor for it)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
-    signal.signal(signal.SIGTERM, _terminate)
+    # Our own SIGINT/SIGTERM handlers only ask the spin loop to stop: rclpy's handler
+    # invalidates the context at once, which can land in the middle of a tick's publishing.
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     node = None
     try:
         node = HarvesterNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)     # the 10 ms timer wakes it far sooner
     except ValueError as exc:
         print(f"sim: error: {exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, Terminated, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:
@@ -327,4 +348,3 @@ def main(args: list[str] | None = None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
