@@ -332,3 +332,8 @@ def test_bad_configuration_is_a_clear_error(ros_env, tmp_path):
                           "-p", "u_star:=7"], env=ros_env, cwd=tmp_path, capture_output=True,
                          text=True, timeout=60)
     assert out.returncode == 2 and "double" in out.stderr and "Traceback" not in out.stderr
+    # malformed --ros-args (an empty value needs quoting, -p "log_path:=''"): rcl's reason
+    out = subprocess.run([str(Path(sys.prefix) / "bin" / "harvester-sim"), "node", "--ros-args",
+                          "-p", "log_path:="], env=ros_env, cwd=tmp_path, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 2 and "sim: error:" in out.stderr and "Traceback" not in out.stderr

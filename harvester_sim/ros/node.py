@@ -18,6 +18,7 @@ import time
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -327,7 +328,11 @@ def main(args: list[str] | None = None) -> int:
     # Our own SIGINT/SIGTERM handlers only ask the spin loop to stop: rclpy's handler
     # invalidates the context at once, which can land in the middle of a tick's publishing.
     stop = threading.Event()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:            # malformed --ros-args: rcl's reason, in one line
+        print(f"sim: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     node = None
