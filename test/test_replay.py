@@ -182,6 +182,9 @@ def test_node_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_pat
         node.wait_started()
         probe = Probe(ros_env)
         clock = probe.record(Clock, "/clock")
+        # a sample that reaches a new reader before it knows the writer is only resent at
+        # the writer's next heartbeat (3 s): wait for the first clock, then let the node run
+        probe.spin_until(lambda: clock, 15.0, "the node's /clock")
         probe.spin_for(3.0)
         node.stop(signal.SIGKILL)
         c = clock[-1][1].clock                 # the node's time just before the kill

@@ -4,10 +4,15 @@ Every logged message is republished from its serialized CDR bytes (no decoding) 
 topic (optionally remapped), with the QoS it was offered with (``offered_qos_profiles``),
 at its logged simulated-time spacing divided by ``rate`` (0: back to back, with keep-all
 history so that reliable DDS holds each sample until the subscribers acknowledge it: as
-fast as they take). ``clock`` publishes /clock with the log's simulated time, so subscribers with
-``use_sim_time`` see the run's own time. A truncated log plays up to its last complete
-chunk. A topic whose logged definition differs from the local one (another message
-version) is not played: the bytes would not mean the same thing.
+fast as they take). Before it exits the player waits until every reliable subscriber has
+acknowledged every message: a sample lost in transit during a burst is only resent after
+the writer's next heartbeat (Fast DDS: every 3 s), and destroying the writer earlier
+would drop it for good. Topics not acknowledged within ``ACK_TIMEOUT`` are reported
+(``unacknowledged``), never passed off as delivered. ``clock`` publishes /clock with the
+log's simulated time, so subscribers with ``use_sim_time`` see the run's own time. A
+truncated log plays up to its last complete chunk. A topic whose logged definition differs
+from the local one (another message version) is not played: the bytes would not mean the
+same thing.
 """
 from __future__ import annotations
 
@@ -23,6 +28,8 @@ from .ros2_profile import message_definition, split_type
 
 CLOCK_TOPIC = "/clock"
 MATCH_SETTLE = 0.5            # s after the first match before playing
+ACK_TIMEOUT = 30.0            # s for the subscribers to acknowledge the last messages:
+                              # several heartbeat periods of repair (one or two seen)
 
 
 def _normalised(definition: str) -> str:
@@ -127,7 +134,8 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
     """Publish the plan. ``clock``: /clock frequency in wall Hz (None: no clock);
     ``wait``: seconds to wait for every topic to have a subscriber before starting;
     ``progress(done, total)`` called a few times per second. Ctrl-C stops cleanly
-    (``interrupted`` in the returned statistics)."""
+    (``interrupted`` in the returned statistics); ``unacknowledged`` lists the topics
+    whose reliable subscribers did not acknowledge every message within ACK_TIMEOUT."""
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import HistoryPolicy
@@ -140,7 +148,7 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
     context = rclpy.Context()
     rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     stats = {"published": 0, "loops": 0, "interrupted": False, "wall_s": 0.0,
-             "topics": {name: 0 for name in p.topics}}
+             "topics": {name: 0 for name in p.topics}, "unacknowledged": []}
     node = None
     try:
         node = rclpy.create_node(node_name, context=context)
@@ -198,8 +206,11 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
                 progress(total, total)
             if not loop:
                 break
-        for pub in pubs.values():        # let reliable subscribers get the tail
-            pub.wait_for_all_acked(Duration(seconds=5))
+        acked_by = time.monotonic() + ACK_TIMEOUT   # let reliable subscribers get the tail
+        for name, pub in pubs.items():
+            left = max(acked_by - time.monotonic(), 0.0)
+            if not pub.wait_for_all_acked(Duration(nanoseconds=round(left * 1e9))):
+                stats["unacknowledged"].append(name)
         stats["wall_s"] = time.monotonic() - begin
     except KeyboardInterrupt:
         stats["interrupted"] = True

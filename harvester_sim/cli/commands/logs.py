@@ -138,4 +138,9 @@ def run_replay(args) -> int:
         return 130
     print(f"harvester-sim replay: published {stats['published']} messages in "
           f"{stats['wall_s']:.2f} s", file=sys.stderr)
+    if stats["unacknowledged"]:
+        print("harvester-sim replay: error: subscribers of "
+              f"{', '.join(stats['unacknowledged'])} did not acknowledge every message "
+              "(some may have been lost)", file=sys.stderr)
+        return 1
     return 0
