@@ -2,23 +2,12 @@
 1000 tau, in the same run, with the cost of building the reduced model and of the
 cubic term in its three forms (structured springs, symmetric C_r, dense (2m)^4)."""
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-try:  # shared timing helpers of the march benchmark, when present
-    from march import best_of  # noqa: F401
-except ImportError:
-    def best_of(fn, repeat=5):
-        """Smallest wall time of ``repeat`` calls of ``fn`` (seconds)."""
-        times = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            fn()
-            times.append(time.perf_counter() - t0)
-        return min(times)
+from march import best_of  # noqa: E402  (the march benchmark's timing helper)
 
 from harvester_sim.march import initial_state, integrate
 from harvester_sim.model import Harvester, nfom

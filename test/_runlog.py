@@ -11,10 +11,6 @@ from __future__ import annotations
 DT = 0.05
 
 
-def _stamp(msg_time, ns):
-    msg_time.sec, msg_time.nanosec = divmod(int(ns), 1_000_000_000)
-
-
 def systems_at(model, u_star, harvester, treatment="reproject"):
     from harvester_sim.model import nfom
     from harvester_sim.reduction import nrom
@@ -28,15 +24,12 @@ def write_run_log(path, schedule, *, models=("nfom", "nrom"), record_every=2,
                   flush_interval=1.0, extra_topics=True):
     """``schedule``: [(u_star, n_steps), ...]. Returns {"counts": {topic: n}, "voltage":
     {topic: [values]}, "end_ns": last time, "config"}."""
-    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
     from rclpy.qos import qos_profile_parameter_events
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64
 
     from harvester_sim.march import initial_state, integrate
-    from harvester_sim.model import FULL_STATE_NAMES, Harvester
+    from harvester_sim.model import Harvester
     from harvester_sim.logs.writer import McapLogger
+    from harvester_sim.ros import messages
 
     harvester = Harvester(mounting=mounting, chi=chi, r=r)
     model_param = models[0] if len(models) == 1 else "both"
@@ -50,21 +43,18 @@ def write_run_log(path, schedule, *, models=("nfom", "nrom"), record_every=2,
     counts: dict = {}
     voltages: dict = {f"{prefix[m]}/voltage": [] for m in models}
 
-    def put(topic, msg, ns):
-        log.write(topic, msg, ns)
+    def put(topic, msg, sim_s):
+        log.write(topic, msg, messages.sim_ns(sim_s))
         counts[topic] = counts.get(topic, 0) + 1
 
     state = {}
-    t_ns = 0
+    t_s = 0.0
     tau = 0.0
     sim_s = 0.0
     for k, (u_star, n_steps) in enumerate(schedule):
         if k > 0:
-            ev = ParameterEvent(node="/sim", changed_parameters=[Parameter(
-                name="u_star", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                    double_value=float(u_star)))])
-            _stamp(ev.stamp, t_ns)
-            put("/parameter_events", ev, t_ns)
+            put("/parameter_events", messages.parameter_event(
+                "/sim", {"u_star": float(u_star)}, t_s), t_s)
         sims = {m: systems_at(m, u_star, harvester, treatment) for m in models}
         for m, s in sims.items():
             if m not in state:
@@ -79,34 +69,24 @@ def write_run_log(path, schedule, *, models=("nfom", "nrom"), record_every=2,
         per_sample_s = record_every * DT / (u_star * omega_alpha)
         for i in range(n_steps // record_every):
             tau_i = tau + (i + 1) * record_every * DT
-            ns = round(1e9 * (sim_s + (i + 1) * per_sample_s))
+            t_s = sim_s + (i + 1) * per_sample_s
             for m in models:
                 x, z = samples[m][0][i], samples[m][1][i]
-                js = JointState()
-                _stamp(js.header.stamp, ns)
-                js.name = list(FULL_STATE_NAMES) + ([f"z{j + 1}" for j in range(z.size)]
-                                                    if m == "nrom" else [])
-                js.position = x.tolist() + (z.tolist() if m == "nrom" else [])
-                js.effort = [tau_i]
-                put(f"{prefix[m]}/state", js, ns)
-                put(f"{prefix[m]}/voltage", Float64(data=float(x[14])), ns)
+                put(f"{prefix[m]}/state",
+                    messages.state(x, z if m == "nrom" else None, tau_i, t_s), t_s)
+                put(f"{prefix[m]}/voltage", messages.voltage(x), t_s)
                 voltages[f"{prefix[m]}/voltage"].append(float(x[14]))
                 if extra_topics:
-                    put(f"{prefix[m]}/power", Float64(data=float(chi * x[14] ** 2 / r)), ns)
-                    jst = JointState(name=["plunge", "pitch", "flap"],
-                                     position=x[:3].tolist(), velocity=x[3:6].tolist())
-                    _stamp(jst.header.stamp, ns)
-                    put(f"{prefix[m]}/joint_states", jst, ns)
+                    put(f"{prefix[m]}/power", messages.power(x, chi, r), t_s)
+                    put(f"{prefix[m]}/joint_states", messages.joint_states(x, t_s), t_s)
             if extra_topics:
-                c = Clock()
-                _stamp(c.clock, ns)
-                put("/clock", c, ns)
-            t_ns = ns
+                put("/clock", messages.clock(t_s), t_s)
         tau += n_steps // record_every * record_every * DT
         sim_s += n_steps // record_every * per_sample_s
     log.close()
     assert log.error is None, log.error
-    return {"counts": counts, "voltage": voltages, "end_ns": t_ns, "config": config}
+    return {"counts": counts, "voltage": voltages, "end_ns": messages.sim_ns(t_s),
+            "config": config}
 
 
 def paper_schedule():

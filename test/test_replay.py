@@ -102,6 +102,22 @@ def _stop(*procs):
         proc.wait(10)
 
 
+def _replay_to_listener(env, tmp_path, topic, expect, *args, sim_time=False):
+    """Replay with ``args`` while a listener on ``topic`` waits for ``expect`` voltages:
+    (the replay's result, the receipts [wall s, listener clock ns, value], the listener's
+    final [wall s, clock ns, None])."""
+    out = tmp_path / "got.json"
+    sub = _start(SUBSCRIBER, [topic, expect, out, int(sim_time)], env, tmp_path, "listener")
+    try:
+        done = _replay(env, *args)
+        assert done.returncode == 0, done.stderr
+        sub.wait(30)
+    finally:
+        _stop(sub)
+    *got, final = json.loads(out.read_text())
+    return done, got, final
+
+
 def _rosbags(path, topic):
     """(log time ns, value) of ``topic`` read independently with rosbags."""
     from rosbags.highlevel import AnyReader
@@ -123,17 +139,9 @@ def small_log(tmp_path_factory):
 def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, rate):
     path, _ = small_log
     logged = _rosbags(path, "/nfom/voltage")
-    out = tmp_path / "got.json"
-    sub = _start(SUBSCRIBER, ["/replayed/voltage", len(logged), out, "0"], ros_env, tmp_path,
-                 "listener")
-    try:
-        done = _replay(ros_env, path, "--rate", rate, "--topics", "/nfom/voltage",
-                       "--remap", "/nfom/voltage:=/replayed/voltage")
-        assert done.returncode == 0, done.stderr
-        sub.wait(30)
-    finally:
-        _stop(sub)
-    got = json.loads(out.read_text())[:-1]
+    _, got, _ = _replay_to_listener(ros_env, tmp_path, "/replayed/voltage", len(logged), path,
+                                    "--rate", rate, "--topics", "/nfom/voltage",
+                                    "--remap", "/nfom/voltage:=/replayed/voltage")
     assert [g[2] for g in got] == [v for _, v in logged]          # count, values, order
     # receipt times against logged times: a straight line of slope 1/rate (least squares,
     # so one late delivery does not decide it), and the whole span within 5 % too
@@ -149,16 +157,9 @@ def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, r
 def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
     path, _ = small_log
     logged = _rosbags(path, "/nfom/voltage")
-    out = tmp_path / "got.json"
-    sub = _start(SUBSCRIBER, ["/nfom/voltage", len(logged), out, "1"], ros_env, tmp_path,
-                 "listener")
-    try:
-        done = _replay(ros_env, path, "--rate", 1, "--clock", 200, "--topics", "/nfom/voltage")
-        assert done.returncode == 0, done.stderr
-        sub.wait(30)
-    finally:
-        _stop(sub)
-    *got, final = json.loads(out.read_text())
+    _, got, final = _replay_to_listener(ros_env, tmp_path, "/nfom/voltage", len(logged), path,
+                                        "--rate", 1, "--clock", 200, "--topics", "/nfom/voltage",
+                                        sim_time=True)
     assert [g[2] for g in got] == [v for _, v in logged]
     # the subscriber's clock at each receipt is the logged time of that message, to the
     # clock period (5 ms at 200 Hz and rate 1); its executor may take a queued /clock
@@ -200,17 +201,10 @@ def test_node_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_pat
     assert len(readable) > 100
     # real time: kill -9 loses at most the last second of the run
     assert published_until - voltages[-1][0] <= 1_000_000_000
-    out = tmp_path / "got.json"
-    sub = _start(SUBSCRIBER, ["/voltage", len(readable), out, "0"], ros_env, tmp_path,
-                 "listener")
-    try:
-        done = _replay(ros_env, path, "--rate", 0, "--topics", "/voltage")
-        assert done.returncode == 0, done.stderr
-        assert "is truncated" in done.stderr and "played up to" in done.stderr
-        sub.wait(30)
-    finally:
-        _stop(sub)
-    assert [g[2] for g in json.loads(out.read_text())[:-1]] == readable
+    done, got, _ = _replay_to_listener(ros_env, tmp_path, "/voltage", len(readable), path,
+                                       "--rate", 0, "--topics", "/voltage")
+    assert "is truncated" in done.stderr and "played up to" in done.stderr
+    assert [g[2] for g in got] == readable
 
 
 def test_ctrl_c_stops_cleanly(small_log, ros_env):

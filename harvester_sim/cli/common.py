@@ -34,6 +34,26 @@ def harvester_from(args):
     return Harvester(mounting=args.mounting, chi=args.chi, r=args.r)
 
 
+def add_model_arguments(parser) -> None:
+    """--model nfom | nrom and the NROM's --treatment, --basis, --u-ref."""
+    parser.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
+    parser.add_argument("--treatment", choices=("reproject", "expand"), default="reproject",
+                        help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
+    parser.add_argument("--basis", default="critical,second",
+                        help="NROM basis: comma list of critical, second, flap, electrical, full")
+    parser.add_argument("--u-ref", type=float, default=7.0, help="NROM construction velocity")
+
+
+def system_from(args, u_star: float, harvester, model: str | None = None):
+    """The ``model`` (default --model) system at ``u_star``: the NFOM, or the NROM of
+    --basis, --u-ref, --treatment."""
+    if (model or args.model) == "nfom":
+        from ..model import nfom
+        return nfom(u_star, harvester=harvester)
+    from ..reduction import nrom
+    return nrom(u_star, harvester, basis=args.basis, u_ref=args.u_ref, treatment=args.treatment)
+
+
 def to_jsonable(obj):
     """numpy scalars and arrays to Python; non-finite floats to None (valid JSON)."""
     if isinstance(obj, dict):

@@ -8,7 +8,6 @@ size (at most 8) relative to the end of the 4-byte encapsulation header.
 """
 from __future__ import annotations
 
-import importlib
 import re
 from functools import lru_cache
 
@@ -26,12 +25,6 @@ def _align(offset: int, size: int) -> int:
 @lru_cache(maxsize=None)
 def _fields(cls) -> tuple:
     return tuple(cls.get_fields_and_field_types().items())
-
-
-@lru_cache(maxsize=None)
-def _message_class(type_name: str):
-    package, name = type_name.split("/")[0], type_name.split("/")[-1]
-    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
 def _element(offset: int, kind: str, value) -> int:

@@ -311,7 +311,7 @@ def table(result: dict) -> str:
 def plot(result: dict, path) -> None:
     """Pitch, flap and voltage, NROM over NFOM, during growth (start of the first segment)
     and on the settled window of the last settled segment, and the errors per segment."""
-    from ..plots.style import NFOM_STYLE, figure, save
+    from ..plots.style import NFOM_STYLE, NROM_STYLE, figure, save
 
     segs = result["segments"]
     settled = [s for s in segs if s["_series"]["nfom"]["window"] is not None
@@ -319,7 +319,6 @@ def plot(result: dict, path) -> None:
     fig, axes = figure(2, height=9.0, nrows=4)
     quantities = ((ALPHA, "pitch α [deg]", 180 / math.pi), (DELTA, "flap δ [deg]", 180 / math.pi),
                   (V, "voltage v", 1.0))
-    rom_style = {"color": "tab:blue", "linewidth": 1.0, "linestyle": "--"}
     for col, (title, seg) in enumerate((("growth", segs[0]),
                                         ("settled", settled[-1] if settled else None))):
         for row, (k, label, scale) in enumerate(quantities):
@@ -327,7 +326,7 @@ def plot(result: dict, path) -> None:
             ax.set_ylabel(label)
             if seg is None:
                 continue
-            for model, style in (("nfom", NFOM_STYLE), ("nrom", rom_style)):
+            for model, style in (("nfom", NFOM_STYLE), ("nrom", NROM_STYLE)):
                 series = seg["_series"][model]
                 if series["x"].shape[0] == 0 or series["x"].shape[1] <= k:
                     continue

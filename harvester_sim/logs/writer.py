@@ -27,9 +27,9 @@ from .ros2_profile import ROS_DISTRO, message_definition, qos_yaml, split_type, 
 METADATA_NAME = "harvester_sim"
 
 
-def _type_name_of(msg) -> str:
-    """``std_msgs/msg/Float64`` for an instance of the generated rclpy class."""
-    return f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
+def type_name(kind) -> str:
+    """``std_msgs/msg/Float64`` of a generated rclpy message class."""
+    return f"{kind.__module__.split('.')[0]}/msg/{kind.__name__}"
 
 
 class McapLogger:
@@ -99,7 +99,7 @@ class McapLogger:
         if self.error or self._closed:
             return
         if topic not in self._channels:
-            self.add_channel(topic, _type_name_of(msg))
+            self.add_channel(topic, type_name(type(msg)))
         self.write_serialized(topic, serialize(msg), sim_time_ns)
 
     def write_serialized(self, topic: str, data: bytes, sim_time_ns: int) -> None:

@@ -90,8 +90,12 @@ def jacobian(u_star: float, section: Section = Section(), aero: Aerodynamics = A
 
     Rows (MODEL.md section 3): q' | -M^-1 (K q + C q' + W w + kappa e_j v) | lags | circuit.
     """
-    mats = matrices(u_star, section, aero, harvester)
-    u = check_u_star(u_star)
+    return _assemble(matrices(u_star, section, aero, harvester), check_u_star(u_star), aero,
+                     harvester)
+
+
+def _assemble(mats: Matrices, u: float, aero: Aerodynamics, harvester: Harvester) -> np.ndarray:
+    """A(U*) of :func:`jacobian` from the operators ``mats`` at ``u``."""
     n = 15 if harvester.enabled else 14
     A = np.zeros((n, n))
     A[0:3, 3:6] = np.eye(3)
@@ -121,7 +125,7 @@ def nfom(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerod
     """
     u = check_u_star(u_star)
     mats = matrices(u, section, aero, harvester)
-    A = jacobian(u, section, aero, harvester)
+    A = _assemble(mats, u, aero, harvester)
     n = A.shape[0]
     s = section
     poly = np.array([[s.beta_xi, s.beta_xi5], [s.beta_alpha, s.beta_alpha5],

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..march import initial_state
+from ..march.measure import upward_crossings
 from ..model.system import ALPHA, PolynomialSystem
 from . import floquet
 from .flow import STEP, flow
@@ -19,11 +20,6 @@ from .shooting import Orbit, ShootingError, solve
 
 MARCH_CHUNK = 1000.0
 """Time units per chunk of the starting march (one paper block)."""
-
-
-def _upward(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    i = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
-    return t[i] + (t[i + 1] - t[i]) * (-y[i]) / (y[i + 1] - y[i])
 
 
 def short_march(system: PolynomialSystem, x0=None, *, chunks: int = 20, settle: float = 0.02,
@@ -48,7 +44,7 @@ def short_march(system: PolynomialSystem, x0=None, *, chunks: int = 20, settle: 
         if prev is not None and abs(peak - prev) <= settle * prev:
             break
         prev = peak
-    ups = _upward(np.linspace(0.0, MARCH_CHUNK, steps + 1), alpha)
+    ups = upward_crossings(np.linspace(0.0, MARCH_CHUNK, steps + 1), alpha)
     period = float(np.diff(ups).mean()) if ups.size >= 2 else None
     return x, period, "running"
 

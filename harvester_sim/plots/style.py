@@ -12,6 +12,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 DPI = 120
 NFOM_STYLE = {"color": "black", "linewidth": 1.4}
+NROM_STYLE = {"color": "tab:blue", "linewidth": 1.0, "linestyle": "--"}
 TREATMENT_STYLE = {"expand": {"color": "tab:red", "marker": "o", "label": "NROM, Eq. (aexp)"},
                    "reproject": {"color": "tab:blue", "marker": "s", "label": "NROM, Eq. (areproj)"}}
 

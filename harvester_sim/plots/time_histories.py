@@ -2,10 +2,9 @@
 from rest (left) and on the settled limit cycle (right)."""
 from __future__ import annotations
 
-from .style import NFOM_STYLE, figure
+from .style import NFOM_STYLE, NROM_STYLE, figure
 
 QUANTITIES = (("alpha_deg", "pitch α [deg]"), ("delta_deg", "flap δ [deg]"), ("v", "voltage v"))
-NROM_STYLE = {"color": "tab:blue", "linewidth": 1.0, "linestyle": "--"}
 
 
 def fig_d(data: dict):

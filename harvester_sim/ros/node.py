@@ -107,13 +107,13 @@ class HarvesterNode(Node):
     def _open_log(self, path: str):
         if not path:
             return None
-        from ..logs.writer import McapLogger
+        from ..logs.writer import McapLogger, type_name
         config = {**self.values, "package_version": __version__,
                   "node": self.get_fully_qualified_name()}
         log = McapLogger(path, config)
         for pubs in self.pubs.values():
             for topic, kind in TOPICS:
-                log.add_channel(pubs[topic].topic_name, _type_name(kind), SAMPLE_QOS)
+                log.add_channel(pubs[topic].topic_name, type_name(kind), SAMPLE_QOS)
         log.add_channel("/clock", "rosgraph_msgs/msg/Clock")
         log.add_channel("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
         log.add_channel("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
@@ -313,11 +313,6 @@ def _integers_as_doubles(params: list[Parameter]) -> list[Parameter]:
     doubles = {spec.name for spec in PARAMETERS if type(spec.default) is float}
     return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
             if p.name in doubles and p.type_ == Parameter.Type.INTEGER else p for p in params]
-
-
-def _type_name(kind) -> str:
-    """``std_msgs/msg/Float64`` of a generated message class."""
-    return f"{kind.__module__.split('.')[0]}/msg/{kind.__name__}"
 
 
 def main(args: list[str] | None = None) -> int:

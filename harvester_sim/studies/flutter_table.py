@@ -1,11 +1,18 @@
 """tab:flutter: the flutter boundary against load resistance for both mountings."""
 from __future__ import annotations
 
+import math
 from functools import partial
 
 from ..linear import flutter_boundary
 from ..model import BASELINE, Harvester, jacobian
 from ..paper_values import Printed, load
+
+
+def flutter_speed(harvester: Harvester) -> float:
+    """U*_F of ``harvester`` (the linear flutter boundary); NaN when none is found."""
+    point = flutter_boundary(partial(jacobian, harvester=harvester))
+    return math.nan if point is None else point.u_star
 
 
 def flutter_table() -> dict:
@@ -16,9 +23,9 @@ def flutter_table() -> dict:
     for prow in paper["rows"]:
         for r, printed in zip(rs, prow["u_star_flutter"]):
             h = Harvester(prow["mounting"], float(prow["chi"]), r)
-            u_f = flutter_boundary(partial(jacobian, harvester=h)).u_star
+            u_f = flutter_speed(h)
             rows.append({"mounting": h.mounting, "chi": h.chi, "r": r, "u_star_flutter": u_f,
                          "paper": printed, "agrees": Printed(printed).agrees(u_f)})
-    baseline = flutter_boundary(partial(jacobian, harvester=BASELINE)).u_star
+    baseline = flutter_speed(BASELINE)
     return {"rows": rows, "baseline": baseline,
             "paper_baseline": load()["text"]["baseline_flutter"]["value"]}

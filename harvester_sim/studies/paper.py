@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-import math
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -32,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..linear import critical_eigenvalue, flutter_boundary, follow_branch, labelled_spectrum
+from ..linear import critical_eigenvalue, follow_branch, labelled_spectrum
 from ..model import BASELINE, Harvester, jacobian
 from ..paper_values import load
 from .cells import NORMALISATION, Cell, Table
@@ -182,6 +181,15 @@ def _module(name: str):
     return importlib.import_module(name)
 
 
+def _study(run: PaperRun, table: Table, name: str, what: str):
+    """:func:`_module` ``name``; when it is None, ``what`` is recorded as not computed in
+    ``table``."""
+    module = _module(name)
+    if module is None:
+        run.missing(table, what)
+    return module
+
+
 # ---------------------------------------------------------------- tab:modes
 
 def modes_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
@@ -252,16 +260,11 @@ def chi0_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> Non
 
 # ---------------------------------------------------------------- tab:flutter, Fig. A
 
-def _boundary(harvester: Harvester) -> float:
-    point = flutter_boundary(partial(jacobian, harvester=harvester))
-    return math.nan if point is None else point.u_star
-
-
 def flutter_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """tab:flutter (studies.flutter_table), the Section 5.2 numbers and Fig. A data."""
     from scipy.optimize import minimize_scalar
 
-    from .flutter_table import flutter_table
+    from .flutter_table import flutter_speed, flutter_table
 
     result = flutter_table()
     table = run.table("tab:flutter", "Linear flutter boundary U*_F against load resistance r")
@@ -279,11 +282,11 @@ def flutter_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> 
     # found separately (the curve is flat there, MODEL.md 5.3)
     chi = float(load()["text"]["pitch_flutter_max_chi"]["value"])
     r_quoted = float(load()["text"]["pitch_flutter_max_r"]["value"])
-    at_quoted = _boundary(Harvester("pitch", chi, r_quoted))
+    at_quoted = flutter_speed(Harvester("pitch", chi, r_quoted))
     run.text("pitch_flutter_max", at_quoted, note=f"U*_F at the quoted r = {r_quoted:g}")
     run.text("pitch_flutter_max_shift_pct", 100.0 * (at_quoted / base - 1.0))
     run.text("pitch_flutter_max_chi", chi)
-    best = minimize_scalar(lambda lr: -_boundary(Harvester("pitch", chi, 10.0 ** lr)),
+    best = minimize_scalar(lambda lr: -flutter_speed(Harvester("pitch", chi, 10.0 ** lr)),
                            bounds=(0.5, 2.0), method="bounded", options={"xatol": 1e-4})
     run.text("pitch_flutter_max_r", 10.0 ** best.x,
              note=f"continuous maximiser; there U*_F = {-best.fun:.6f} (U*_F = {at_quoted:.6f} "
@@ -292,7 +295,7 @@ def flutter_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> 
                 and r["r"] == 100.0)
     run.text("pitch_flutter_shift_r100_pct", 100.0 * (r100["u_star_flutter"] / base - 1.0))
     run.text("pitch_flutter_shift_r100_r", r100["r"])
-    run.text("hopf_fom", _boundary(ACCURACY_CASE),
+    run.text("hopf_fom", flutter_speed(ACCURACY_CASE),
              note="linear flutter boundary of the accuracy case (plunge, chi = 0.2, r = 1)")
 
     # Fig. A: U*_F(r) for every (mounting, chi) row of the table; the quick set draws
@@ -307,7 +310,7 @@ def flutter_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> 
             u_f = np.array([r["u_star_flutter"] for r in cells])
         else:
             rs = np.logspace(-2.0, 2.0, 33)
-            u_f = np.array([_boundary(Harvester(mounting, chi_, r)) for r in rs])
+            u_f = np.array([flutter_speed(Harvester(mounting, chi_, r)) for r in rs])
         curves.append({"mounting": mounting, "chi": chi_, "r": rs, "u_star_flutter": u_f})
         if progress:
             progress(n + 1, len(keys))
@@ -338,9 +341,7 @@ def linear_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> N
     paper = load()["tab:linear"]
     table = run.table("tab:linear", "Growth rate of the flutter branch, FOM and the two ROMs "
                       f"(basis at U*_ref = {paper['u_ref']})")
-    romfom = _module(ROMFOM)
-    if romfom is None:
-        run.missing(table, ROMFOM_WHAT)
+    romfom = _study(run, table, ROMFOM, ROMFOM_WHAT)
     result = romfom.linear_table() if romfom else {"rows": [], "hopf": {}, "max_abs_deviation": {}}
     ctx["linear"] = result
     rows = {r["u_star"]: r for r in result["rows"]}
@@ -375,11 +376,8 @@ def linear_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> N
     us = np.array([float(r["u_star"]) for r in paper["rows"]]) if run.quick \
         else np.round(np.arange(6.0, 8.5001, 0.05), 10)
     u_ref = float(paper["u_ref"])
-    jacs = {"fom": partial(jacobian, harvester=ACCURACY_CASE)}
-    if romfom:
-        from ..reduction import reduced_jacobian
-        for t in ("expand", "reproject"):
-            jacs[t] = partial(reduced_jacobian, harvester=ACCURACY_CASE, u_ref=u_ref, treatment=t)
+    jacs = (romfom.branch_jacobians(ACCURACY_CASE, u_ref) if romfom
+            else {"fom": partial(jacobian, harvester=ACCURACY_CASE)})
     start = critical_eigenvalue(jacs["fom"](u_ref))
     ctx["branch"] = {"u_star": us, **{k: follow_branch(j, u_ref, start, us) for k, j in jacs.items()}}
 
@@ -393,10 +391,9 @@ def romfom_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> N
     paper = load()["tab:romfom"]
     table = run.table("tab:romfom", "NROM against NFOM over U*: NFOM pitch amplitude and "
                       "relative errors [%] under Eq. (aexp) and Eq. (areproj)")
-    romfom = _module(ROMFOM)
+    romfom = _study(run, table, ROMFOM, ROMFOM_WHAT)
     speeds = QUICK_ROMFOM_SPEEDS if run.quick else None
     if romfom is None:
-        run.missing(table, ROMFOM_WHAT)
         result = {"rows": []}
     else:
         speeds = speeds or romfom.ROMFOM_SPEEDS
@@ -527,12 +524,8 @@ def basis_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> No
     paper = load()["tab:basis"]
     table = run.table("tab:basis", f"Relative error [%] of the NROM at U*_ref = {paper['u_ref']} "
                       "for each retained basis (q real reduced coordinates)")
-    romfom = _module(ROMFOM)
-    if romfom is None:
-        run.missing(table, ROMFOM_WHAT)
-        result = {"rows": []}
-    else:
-        result = romfom.basis_table(progress=progress)
+    romfom = _study(run, table, ROMFOM, ROMFOM_WHAT)
+    result = romfom.basis_table(progress=progress) if romfom else {"rows": []}
     rows = {r["basis"]: r for r in result["rows"]}
     for prow in paper["rows"]:
         row = rows.get(prow["basis"], {})
@@ -564,9 +557,8 @@ def coupling_part(run: PaperRun, ctx: dict, progress: Progress | None = None) ->
     paper = load()["tab:coupling"]
     table = run.table("tab:coupling", "Largest |entry| of A_r(aexp, K = 3) - A_r(areproj) in the "
                       "retained-mode and inter-mode blocks (normalisation-dependent)")
-    romfom = _module(ROMFOM)
+    romfom = _study(run, table, ROMFOM, ROMFOM_WHAT)
     if romfom is None:
-        run.missing(table, ROMFOM_WHAT)
         result = {"rows": []}
     else:
         result = romfom.coupling_table()
@@ -604,7 +596,7 @@ def coupling_part(run: PaperRun, ctx: dict, progress: Progress | None = None) ->
 
 def projection_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """Section 5.4: the voltage deficit, projection of the NFOM cycle, circuit gains."""
-    romfom = _module(ROMFOM)
+    romfom = _study(run, run.table("text", "Numbers of the text (Sections 3-5)"), ROMFOM, ROMFOM_WHAT)
     keys = {"projected_nfom_pitch_error_pct": ("projected_errors", "alpha"),
             "projected_nfom_plunge_error_pct": ("projected_errors", "xi"),
             "reduced_dynamics_further_voltage_loss_pct": ("nrom_further_v_loss_pct",),
@@ -618,8 +610,6 @@ def projection_part(run: PaperRun, ctx: dict, progress: Progress | None = None) 
             "projected_nfom_voltage_in_subspace": ("v_projected",),
             "electrical_modes_voltage_share": ("electrical_v",)}
     result = romfom.projection_analysis() if romfom else None
-    if result is None:
-        run.missing(run.table("text", "Numbers of the text (Sections 3-5)"), ROMFOM_WHAT)
     for key, path in keys.items():
         run.text(key, _get(result, *path))
     loss = _get(result, "projected_errors", "v")
@@ -637,11 +627,9 @@ QUICK_POWER_RS = tuple(float(10.0 ** (k / 4)) for k in range(-2, 3))
 def power_map_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -> None:
     """The Section 5.3 power-map numbers (optima, pitch cell counts) and Fig. B."""
     table = run.table("power map", "Power-map optima and cell counts at U* = 7 (Section 5.3)")
-    pm = _module(POWER_MAP)
+    pm = _study(run, table, POWER_MAP, POWER_MAP_WHAT)
     maps = {}
-    if pm is None:
-        run.missing(table, POWER_MAP_WHAT)
-    else:
+    if pm:
         grid = {"chis": QUICK_POWER_CHIS, "rs": QUICK_POWER_RS} if run.quick else {}
         u_star = float(load()["text"]["power_map_u_star"]["value"])
         for i, mounting in enumerate(("plunge", "pitch")):
@@ -707,9 +695,8 @@ def histories_part(run: PaperRun, ctx: dict, progress: Progress | None = None) -
     from ..model.system import ALPHA, DELTA, V
 
     table = run.table("text", "Numbers of the text (Sections 3-5)")
-    march = _module(MARCH)
+    march = _study(run, table, MARCH, MARCH_WHAT)
     if march is None:
-        run.missing(table, MARCH_WHAT)
         for key in ("voltage_crest_factor", "voltage_third_harmonic_pct", "pitch_third_harmonic_pct",
                     "flap_third_harmonic_pct", "nfom_flap_amplitude_uref_deg",
                     "nfom_flap_amplitude_u640_deg", "nfom_flap_amplitude_u800_deg"):

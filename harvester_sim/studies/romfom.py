@@ -17,7 +17,7 @@ from ..linear import flutter_boundary, follow_branch
 from ..model import Harvester, jacobian, nfom
 from ..model.system import V as V_ROW, XI
 from ..paper_values import load
-from ..reduction import nrom, reduced_jacobian, reduction
+from ..reduction import TREATMENTS, nrom, reduced_jacobian, reduction
 
 CASE = Harvester("plunge", 0.2, 1.0)
 U_REF = 7.0
@@ -28,7 +28,6 @@ COUPLING_SPEEDS = (6.2, 6.4, 6.6, 6.8, 7.0, 7.25, 7.5, 7.75, 8.0, 8.25, 8.5)
 BASES = ("critical", "critical,second", "critical,flap", "critical,second,flap",
          "critical,electrical", "critical,second,electrical", "critical,second,flap,electrical",
          "full")
-TREATMENTS = ("expand", "reproject")
 QUANTITIES = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
               "mean_power": "mean_power", "period": "period"}
 NORMALISATION = ("right eigenvectors as LAPACK returns them (unit 2-norm, largest "
@@ -128,7 +127,10 @@ def basis_table(bases=BASES, *, u_star: float = U_REF, harvester: Harvester = CA
     return {"u_star": u_star, "u_ref": u_ref, "nfom_status": res[0].status, "rows": rows}
 
 
-def _jacobians(harvester, u_ref, basis, order=3):
+def branch_jacobians(harvester: Harvester = CASE, u_ref: float = U_REF, basis: str = BASIS,
+                     order: int = 3) -> dict:
+    """The callables U* -> A(U*) of the flutter-branch studies: "fom", "expand" (Eq. (aexp),
+    order K) and "reproject" (Eq. (areproj))."""
     return {"fom": partial(jacobian, harvester=harvester),
             "expand": partial(reduced_jacobian, harvester=harvester, basis=basis, u_ref=u_ref,
                               treatment="expand", order=order),
@@ -145,7 +147,7 @@ def linear_table(speeds=BRANCH_SPEEDS, *, harvester: Harvester = CASE, u_ref: fl
     ``order_study`` gives the Eq. (aexp) growth rate at the last speed for each order K.
     """
     speeds = [float(u) for u in speeds]
-    jacs = _jacobians(harvester, u_ref, basis)
+    jacs = branch_jacobians(harvester, u_ref, basis)
     crit = reduction(harvester, basis=basis, u_ref=u_ref).basis.modes[0].eigenvalue
     rates = {name: follow_branch(jac, u_ref, crit, speeds).real for name, jac in jacs.items()}
     paper = _paper_rows("tab:linear")
@@ -159,7 +161,7 @@ def linear_table(speeds=BRANCH_SPEEDS, *, harvester: Harvester = CASE, u_ref: fl
         hopf[name] = None if point is None else point.u_star
     deviation = {name: float(np.max(np.abs(rates[name] - rates["fom"]))) for name in TREATMENTS}
     u_last = speeds[-1]
-    study = {str(k): float(follow_branch(_jacobians(harvester, u_ref, basis, k)["expand"],
+    study = {str(k): float(follow_branch(branch_jacobians(harvester, u_ref, basis, k)["expand"],
                                          u_ref, crit, [u_last])[0].real) for k in orders}
     return {"u_ref": u_ref, "basis": basis, "rows": rows, "hopf": hopf,
             "max_abs_deviation": deviation,

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import re
 
-from ..common import Progress, add_case_arguments, add_json, emit, harvester_from
+from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
+                      harvester_from, system_from)
 
 # error key -> LcoResult key of the quantity compared
 COMPARED = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
@@ -33,12 +34,7 @@ def march_options(args) -> dict:
 def register(sub) -> None:
     p = sub.add_parser("lco", help="limit cycle: amplitudes, period, mean power (Section 4)")
     add_case_arguments(p, many_u=True)
-    p.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
-    p.add_argument("--treatment", choices=("reproject", "expand"), default="reproject",
-                   help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
-    p.add_argument("--basis", default="critical,second",
-                   help="NROM basis: comma list of critical, second, flap, electrical, full")
-    p.add_argument("--u-ref", type=float, default=7.0, help="NROM construction velocity")
+    add_model_arguments(p)
     p.add_argument("--compare", action="store_true",
                    help="add the NROM errors in per cent against the NFOM (needs --model nrom)")
     p.add_argument("--method", choices=("march", "shooting"), default="march")
@@ -52,16 +48,11 @@ def _missing(what: str, exc: ImportError) -> ValueError:
 
 
 def _systems(args, model: str):
-    from ...model import nfom
     harvester = harvester_from(args)
-    if model == "nfom":
-        return [nfom(u, harvester=harvester) for u in args.u_star]
     try:
-        from ...reduction import nrom
+        return [system_from(args, u, harvester, model) for u in args.u_star]
     except ImportError as exc:
         raise _missing("--model nrom (harvester_sim.reduction.nrom)", exc) from None
-    return [nrom(u, harvester, basis=args.basis, u_ref=args.u_ref, treatment=args.treatment)
-            for u in args.u_star]
 
 
 def _solve(args, systems) -> list[dict]:

@@ -1,7 +1,8 @@
 """branch-lco: the limit-cycle branch by shooting and continuation (issue 8)."""
 from __future__ import annotations
 
-from ..common import Progress, add_case_arguments, add_json, emit, harvester_from
+from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
+                      harvester_from, system_from)
 
 PARAMETERS = ("u_star", "r", "chi")
 
@@ -14,11 +15,7 @@ def register(sub) -> None:
     p.add_argument("--parameter", choices=PARAMETERS, default="u_star",
                    help="continuation parameter (r or chi continue at fixed --u-star from "
                         "the cycle at --r / --chi)")
-    p.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
-    p.add_argument("--treatment", choices=("reproject", "expand"), default="reproject",
-                   help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
-    p.add_argument("--basis", default="critical,second", help="NROM basis (comma list)")
-    p.add_argument("--u-ref", type=float, default=7.0, help="NROM construction velocity")
+    add_model_arguments(p)
     p.add_argument("--max-step", type=float, default=0.05,
                    help="largest parameter change between branch points")
     p.add_argument("--no-switch", action="store_true",
@@ -30,21 +27,14 @@ def register(sub) -> None:
 
 def _family(args):
     """build(P) for the continuation parameter, and the U* family for the Hopf point."""
-    from ...model import Harvester, nfom
+    from ...model import Harvester
     base = harvester_from(args)
-
-    def make(u, harvester):
-        if args.model == "nfom":
-            return nfom(u, harvester=harvester)
-        from ...reduction import nrom
-        return nrom(u, harvester, basis=args.basis, u_ref=args.u_ref, treatment=args.treatment)
-
-    by_u = lambda u: make(u, base)
+    by_u = lambda u: system_from(args, u, base)
     if args.parameter == "u_star":
         return by_u, by_u
-    build = lambda value: make(args.u_star, Harvester(base.mounting,
-                                                      value if args.parameter == "chi" else base.chi,
-                                                      value if args.parameter == "r" else base.r))
+    build = lambda value: system_from(args, args.u_star, Harvester(
+        base.mounting, value if args.parameter == "chi" else base.chi,
+        value if args.parameter == "r" else base.r))
     return build, by_u
 
 

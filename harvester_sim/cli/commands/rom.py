@@ -7,9 +7,7 @@ from ..common import Progress, add_json, emit
 
 def register(sub) -> None:
     p = sub.add_parser("rom-table", help="tab:romfom: NROM (both treatments) against the NFOM over U*")
-    p.add_argument("--u-star", type=float, nargs="+", default=None, metavar="U",
-                   help="reduced velocities (default: the paper's, 6.20 ... 8.00)")
-    _reduction_arguments(p)
+    _reduction_arguments(p, speeds="6.20 ... 8.00")
     add_json(p)
     p.set_defaults(func=run_rom_table)
 
@@ -23,17 +21,13 @@ def register(sub) -> None:
 
     p = sub.add_parser("rom-linear", help="tab:linear: flutter-branch growth rate, FOM and both ROMs, "
                                           "with the Hopf points")
-    p.add_argument("--u-star", type=float, nargs="+", default=None, metavar="U",
-                   help="reduced velocities (default: the paper's, 6.00 ... 8.50)")
-    _reduction_arguments(p)
+    _reduction_arguments(p, speeds="6.00 ... 8.50")
     add_json(p)
     p.set_defaults(func=run_rom_linear)
 
     p = sub.add_parser("coupling-table", help="tab:coupling: Eq. (aexp) error in the retained-mode "
                                               "and inter-mode blocks")
-    p.add_argument("--u-star", type=float, nargs="+", default=None, metavar="U",
-                   help="reduced velocities (default: the paper's, 6.20 ... 8.50)")
-    _reduction_arguments(p)
+    _reduction_arguments(p, speeds="6.20 ... 8.50")
     p.add_argument("--order", type=int, default=3, help="expansion order K of Eq. (aexp)")
     add_json(p)
     p.set_defaults(func=run_coupling_table)
@@ -44,7 +38,11 @@ def register(sub) -> None:
     p.set_defaults(func=run_rom_voltage)
 
 
-def _reduction_arguments(p) -> None:
+def _reduction_arguments(p, speeds: str | None = None) -> None:
+    """--u-ref and --basis; with ``speeds`` (the paper's sweep, for the help) also --u-star."""
+    if speeds is not None:
+        p.add_argument("--u-star", type=float, nargs="+", default=None, metavar="U",
+                       help=f"reduced velocities (default: the paper's, {speeds})")
     p.add_argument("--u-ref", type=float, default=7.0, help="construction point U*_ref")
     p.add_argument("--basis", default="critical,second",
                    help="retained mode sets: comma list of critical, second, flap, electrical, full")
