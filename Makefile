@@ -10,9 +10,10 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-.PHONY: run test bench paper venv clean
+.PHONY: run test bench paper venv dev clean
 
 venv: $(VENV)/.installed
+dev: $(VENV)/.installed-dev
 
 $(VENV)/.installed: requirements.txt setup.py package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,13 +22,17 @@ $(VENV)/.installed: requirements.txt setup.py package.xml
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $@
 
+$(VENV)/.installed-dev: $(VENV)/.installed requirements-dev.txt
+	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
 run: venv  ## the live harvester node on config/harvester_sim.yaml (Ctrl-C stops it)
 	$(ROS_ENV) $(BIN)/harvester-sim node --ros-args --params-file config/harvester_sim.yaml
 
-test: venv  ## the whole test suite
+test: dev  ## the whole test suite
 	$(ROS_ENV) $(BIN)/python -m pytest -q test
 
-bench: venv  ## speed figures beside their baselines
+bench: dev  ## speed figures beside their baselines
 	$(ROS_ENV) $(BIN)/python bench/run.py
 
 paper: venv  ## every table and figure of the paper into paper-out/
