@@ -1,4 +1,4 @@
-"""paper: every table and figure of the paper beside the printed values (issue 7)."""
+"""paper: every table and figure of the paper beside the printed values."""
 from __future__ import annotations
 
 from ..common import Progress, add_json, emit
@@ -32,8 +32,7 @@ def _out_dir(path: str):
 
 def run_paper(args) -> int:
     from ...studies.executors import executor_for
-    from ...studies.paper import reproduce
-    from ...studies.paper_report import write_report
+    from ...studies.paper import reproduce, write_report
 
     out = _out_dir(args.out)
 
@@ -44,11 +43,14 @@ def run_paper(args) -> int:
     summary = run.summary()
 
     def text():
+        shown = summary["uncounted"]
         lines = [f"{summary['cells_agree']} of {summary['cells_total']} cells agree with the paper "
                  f"to its printed digits ({'quick set, ' if run.quick else ''}wall time "
-                 f"{run.wall_s:.1f} s); report: {report}"]
+                 f"{run.wall_s:.1f} s); report: {report}",
+                 f"  shown, not counted: {shown['input']} inputs, {shown['definition']} "
+                 f"definitions, {shown['repeat']} repeats"]
         lines += [f"  differs: {m['table']} / {m['cell']}: paper {m['paper']}, computed {m['computed']}"
                   for m in summary["mismatches"]]
-        lines += [f"  not computed: {w}" for w in run.not_computed]
+        lines += [f"  not computed: {name}" for name in summary["not_computed"]]
         return "\n".join(lines)
     return emit(args, summary, text)
