@@ -3,7 +3,10 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+
+from harvester_sim.model import Harvester, jacobian
 
 
 def run(*args):
@@ -24,7 +27,12 @@ def test_modes_json():
 def test_flutter_json():
     out = json.loads(run("flutter", "--mounting", "pitch", "--chi", "0.5", "--r", "10", "--json").stdout)
     assert out["u_star_flutter"] == pytest.approx(7.998741, abs=1e-6)
-    assert 0.05 < out["omega_flutter"] < 0.1
+    # (U*_F, omega_F) is a point of neutral stability: i omega_F is an eigenvalue of
+    # A(U*_F), i.e. A - i omega_F I is singular (by SVD, not by the eigensolver the
+    # command uses). Measured 7.8e-16; omega off by 1e-6 gives 3.7e-9.
+    a = jacobian(out["u_star_flutter"], harvester=Harvester("pitch", 0.5, 10.0))
+    sigma = np.linalg.svd(a - 1j * out["omega_flutter"] * np.eye(15), compute_uv=False)
+    assert sigma[-1] < 1e-12 < sigma[-2]
 
 
 def test_branch_json():

@@ -53,13 +53,35 @@ def test_checks_at_the_construction_point(romfom):
     assert printed("text", "nfom_flap_amplitude_u800_deg").agrees(results[8.0].delta_deg)
     # growth rate is the linear one of A (tab:linear, FOM column)
     assert printed("tab:linear", "rows", 5, "fom").agrees(res.growth_rate)
-    # the measured period, the window and the power are consistent with the history
+    # the period and the power, measured independently on the recorded last block
     t, x = res.history["t"], res.history["x"]
     assert t.shape == (20000,) and x.shape == (20000, 15)
     assert t[-1] == pytest.approx(3 * 1000.0)
-    assert res.omega == pytest.approx(2 * np.pi / res.period, rel=1e-12)
-    assert res.mean_power == pytest.approx(0.2 * np.mean(x[:, 14] ** 2), rel=2e-2)
-    assert res.mean_power_ref == pytest.approx(res.mean_power * 0.2 ** 2, rel=1e-12)
+    # the period from the pitch crossings (the code measures it on the voltage); linear
+    # interpolation of the crossings at 1500 samples per cycle: measured 1.3e-9 apart
+    a = x[:, 1]
+    i = np.flatnonzero((a[:-1] < 0) & (a[1:] >= 0))
+    up = t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])
+    assert (up[-1] - up[0]) / (up.size - 1) == pytest.approx(res.period, rel=1e-7)
+    # Eq. (power) as the paper writes it, a time average over whole cycles of the voltage
+    # (between its first and last upward crossing, where v = 0) ...
+    v, xi_rate = x[:, 14], x[:, 3]
+    j = np.flatnonzero((v[:-1] < 0) & (v[1:] >= 0))
+    c0, c1 = (t[j] - v[j] * (t[j + 1] - t[j]) / (v[j + 1] - v[j]))[[0, -1]]
+    w = (t > c0) & (t < c1)
+    tw = np.concatenate([[c0], t[w], [c1]])
+    vw = np.concatenate([[0.0], v[w], [0.0]])
+    rate = np.concatenate([[np.interp(c0, t, xi_rate)], xi_rate[w], [np.interp(c1, t, xi_rate)]])
+    power = CASE.chi * np.trapezoid(vw ** 2, tw) / CASE.r / (c1 - c0)
+    # ... equals the code's sample mean up to the sampling of the window, O(dt / T) = 5e-5
+    # (measured 2.6e-5), and the energy balance of Eq. (circuit) over whole cycles,
+    # <v^2>/(U* r) = <v xi'>, i.e. the load takes what the transducer takes from the
+    # motion: chi U* <v xi'> (measured 4.8e-9 apart, both trapezoidal on the same samples)
+    assert res.mean_power == pytest.approx(power, rel=1e-4)
+    balance = CASE.chi * 7.0 * np.trapezoid(vw * rate, tw) / (c1 - c0)
+    assert balance == pytest.approx(power, rel=1e-7)
+    # (mean_power_ref, the common reference, is checked against the paper by the
+    # power-map optima in test_power_map.py)
 
 
 def test_thresholds_are_parameters():

@@ -22,8 +22,9 @@ def test_default_grid():
     assert len(DEFAULT_RS) == 13 and len(DEFAULT_CHIS) == 8
     assert DEFAULT_RS[0] == pytest.approx(0.1) and DEFAULT_RS[-1] == pytest.approx(100.0)
     assert min(DEFAULT_CHIS) == 0.05 and max(DEFAULT_CHIS) == 1.0 and 0.2 in DEFAULT_CHIS
-    assert len(str(printed("text", "power_map_pitch_cells"))) and \
-        printed("text", "power_map_pitch_cells").value == len(DEFAULT_RS) * len(DEFAULT_CHIS)
+    # an input, not a result: the paper states its r grid and 104 cells, so the chi grid
+    # (not stated) has eight couplings
+    assert printed("text", "power_map_pitch_cells").value == len(DEFAULT_RS) * len(DEFAULT_CHIS)
 
 
 def test_optima_and_ratio(maps):

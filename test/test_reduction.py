@@ -201,14 +201,17 @@ def test_nrom_contract():
     for key, value in {"model": "nrom", "treatment": "reproject", "basis": "critical,second",
                        "u_ref": 7.0, "u_star": 7.5, "mounting": "plunge", "chi": 0.2, "r": 1.0}.items():
         assert system.info[key] == value
-    assert np.all(system.a == reduced_jacobian(7.5, CASE))
-    x0 = np.zeros(15)
-    x0[ALPHA] = 1e-3
-    assert system.project(x0) == pytest.approx(system.projector @ x0)
-    # the structured springs: g -> W^T g, p -> p V
-    full = nfom(7.5, harvester=CASE)
-    assert system.g == pytest.approx(system.projector @ full.g)
-    assert system.p == pytest.approx(full.p @ system.basis)
+    # the operator is Eq. (areproj) at 7.5: its growth rate is the paper's (tab:linear)
+    row = next(r for r in load()["tab:linear"]["rows"] if r["u_star"] == "7.50")
+    assert Printed(row["reproject"]).agrees(np.linalg.eigvals(system.a).real.max())
+    # z = W^T x is an oblique projection onto span V: a left inverse of x = V z that
+    # annihilates what V z cannot reach (rounding: the entries of W^T reach 170)
+    rng = np.random.default_rng(4)
+    z, x = rng.normal(size=(5, 4)), rng.normal(size=(5, 15))
+    assert np.abs(system.project(system.reconstruct(z)) - z).max() < 1e-13        # 3.6e-15
+    assert np.abs(system.project(x - system.reconstruct(system.project(x)))).max() < 1e-11  # 3.3e-13
+    # (the projected springs are checked by what they compute, against the matrix-free
+    # Fréchet cubic, in test_matrix_free_cubic_equals_the_structured_projection)
     pitch = nrom(7.5, Harvester("pitch", 0.5, 10.0), basis="critical,electrical")
     assert pitch.n == 4 and pitch.info["mounting"] == "pitch"
     assert nrom(7.5, BASELINE, basis="critical,second").full_dim == 14

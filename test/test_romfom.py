@@ -177,14 +177,21 @@ def test_tab_coupling_invariants():
     table = study.coupling_table()
     paper = load()["tab:coupling"]["rows"]
     assert [r["u_star"] for r in table["rows"]] == [float(p["u_star"]) for p in paper]
-    for row in table["rows"]:
+    for row, prow in zip(table["rows"], paper):
         # Eq. (aexp) has no inter-mode entry at any velocity and any order
         assert row["expand_inter"] == 0.0
         if row["u_star"] == 7.0:
-            assert row["retained"] < 1e-14 and row["inter"] < 1e-14 and row["ratio"] is None
+            # one matrix up to rounding (entries 0.07; measured 1.9e-16 and 2.5e-16)
+            assert row["retained"] < 1e-15 and row["inter"] < 1e-15 and row["ratio"] is None
         else:
-            assert row["retained"] > 1e-3 and 1.5 < row["ratio"] < 2.5
-    assert 1.5 < table["median_ratio"] < 2.5
+            # the entries depend on the eigenvector normalisation, which the paper does not
+            # state; with LAPACK's (study.NORMALISATION) the retained-mode entries are
+            # 2.8-3.9 % below the paper's and the inter-mode ones 2.3-2.7 % above
+            assert row["retained"] == pytest.approx(float(prow["retained"]), rel=0.045)
+            assert row["inter"] == pytest.approx(float(prow["inter"]), rel=0.03)
+    # so the ratio, "about twice" (median 1.9 printed), comes out 8.3 % higher: 2.06
+    assert table["median_ratio"] == pytest.approx(float(printed("text", "coupling_ratio_median")),
+                                                  rel=0.09)
     top = table["rows"][-1]
     assert top["u_star"] == 8.5 and top["inter"] == max(r["inter"] for r in table["rows"])
 
