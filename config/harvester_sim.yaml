@@ -1,7 +1,8 @@
 # Default configuration of the live harvester (`make run`, `ros2 run harvester_sim sim
 # --ros-args --params-file config/harvester_sim.yaml`). Write doubles with a decimal
 # point (7.0, not 7): the parameters are typed. `ros2 param describe /harvester_sim NAME`
-# gives each range and meaning; docs/node.md has the full table.
+# gives each range and meaning; README.md, "The live harvester node (`sim`)", has the
+# full table (Parameters) and the change rules.
 /**:
   ros__parameters:
     model: nfom                 # nfom | nrom | both (read-only)
