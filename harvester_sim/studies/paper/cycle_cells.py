@@ -17,7 +17,6 @@ from ...paper_values import load
 from .. import power_map as pm
 from .. import romfom as study
 from .cells import DEFINITION, INPUT
-from .linear_cells import get
 from .run import PaperRun
 
 QUICK_ROMFOM_SPEEDS = (6.4, 7.0, 7.5)
@@ -28,8 +27,9 @@ QUANTITIES = ("alpha", "xi", "delta", "v", "mean_power")
 TREATMENT_NAMES = {"expand": "Eq. (aexp)", "reproject": "Eq. (areproj)"}
 
 
-def errors(row, q):
-    return get(row, "errors", q)
+def errors(row: dict | None, q: str) -> float | None:
+    """The relative error [%] of ``q`` in a study row; None without the row or a cycle."""
+    return ((row or {}).get("errors") or {}).get(q)
 
 
 def romfom_name(u: float, treatment: str, q: str) -> str:
@@ -194,22 +194,23 @@ def basis_part(run: PaperRun, ctx: dict, progress=None) -> None:
 def projection_part(run: PaperRun, ctx: dict, progress=None) -> None:
     """Section 5.4: the voltage deficit, projection of the NFOM cycle, circuit gains."""
     result = study.projection_analysis()
-    keys = {"projected_nfom_pitch_error_pct": ("projected_errors", "alpha"),
-            "projected_nfom_plunge_error_pct": ("projected_errors", "xi"),
-            "reduced_dynamics_further_voltage_loss_pct": ("nrom_further_v_loss_pct",),
-            "circuit_gain_critical_pair": ("circuit_gain_critical",),
-            "lco_omega0": ("omega0",),
-            "circuit_gain_lco": ("circuit_gain_lco",),
-            "nfom_voltage_plunge_ratio": ("nfom_v_over_xi",),
-            "predicted_voltage_shortfall_pct": ("predicted_v_shortfall_pct",),
-            "nrom_voltage_in_subspace": ("v_nrom",),
-            "projected_nfom_voltage_in_subspace": ("v_projected",),
-            "electrical_modes_voltage_share": ("electrical_v",)}
-    for key, path in keys.items():
-        run.text(key, get(result, *path))
+    projected = result["projected_errors"]
+    run.text("projected_nfom_pitch_error_pct", projected["alpha"])
+    run.text("projected_nfom_plunge_error_pct", projected["xi"])
+    keys = {"reduced_dynamics_further_voltage_loss_pct": "nrom_further_v_loss_pct",
+            "circuit_gain_critical_pair": "circuit_gain_critical",
+            "lco_omega0": "omega0",
+            "circuit_gain_lco": "circuit_gain_lco",
+            "nfom_voltage_plunge_ratio": "nfom_v_over_xi",
+            "predicted_voltage_shortfall_pct": "predicted_v_shortfall_pct",
+            "nrom_voltage_in_subspace": "v_nrom",
+            "projected_nfom_voltage_in_subspace": "v_projected",
+            "electrical_modes_voltage_share": "electrical_v"}
+    for key, name in keys.items():
+        run.text(key, result[name])
     run.text("circuit_lambda", result["circuit_lambda"], uncounted=DEFINITION,
              reason="lambda = 1/(U* r), Eq. (circuit)")
-    run.text("projected_nfom_voltage_loss_pct", -result["projected_errors"]["v"])
+    run.text("projected_nfom_voltage_loss_pct", -projected["v"])
 
 
 # ---------------------------------------------------------------- the NFOM cycle
@@ -263,14 +264,14 @@ def power_map_part(run: PaperRun, ctx: dict, progress=None) -> None:
     for mounting in ("plunge", "pitch"):
         opt = maps[mounting]["optimum"]
         prefix = f"power_map_{mounting}"
-        run.text(f"{prefix}_max", get(opt, "mean_power_ref"), table="power map")
+        run.text(f"{prefix}_max", opt and opt["mean_power_ref"], table="power map")
         one_chi = {"uncounted": INPUT, "reason": "the quick grid has a single chi"} \
             if len(chis) == 1 else {}
-        run.text(f"{prefix}_max_chi", get(opt, "chi"), table="power map", **one_chi)
-        run.text(f"{prefix}_max_r", get(opt, "r"), table="power map")
-    p_opt = get(maps, "plunge", "optimum", "mean_power_ref")
-    q_opt = get(maps, "pitch", "optimum", "mean_power_ref")
-    run.text("power_map_plunge_pitch_ratio", p_opt / q_opt if p_opt and q_opt else None,
+        run.text(f"{prefix}_max_chi", opt and opt["chi"], table="power map", **one_chi)
+        run.text(f"{prefix}_max_r", opt and opt["r"], table="power map")
+    best = [maps[m]["optimum"] for m in ("plunge", "pitch")]
+    run.text("power_map_plunge_pitch_ratio",
+             best[0]["mean_power_ref"] / best[1]["mean_power_ref"] if all(best) else None,
              table="power map")
     if run.quick:
         return

@@ -17,15 +17,6 @@ from .cells import DEFINITION, INPUT, NORMALISATION, Cell
 from .run import PaperRun
 
 
-def get(mapping, *path):
-    """mapping[path...] or None when any level is missing or None."""
-    for key in path:
-        if mapping is None:
-            return None
-        mapping = mapping.get(key) if isinstance(mapping, dict) else None
-    return mapping
-
-
 def _rates_given(aero: Aerodynamics) -> dict[float, str]:
     """The aerodynamic rates given to the model, with why -rate is an eigenvalue of A."""
     wagner = ("the Wagner rate given to the model: it drives the equations of motion through "
@@ -194,9 +185,8 @@ def linear_part(run: PaperRun, ctx: dict, progress=None) -> None:
     deviation = {}
     for col, name in (("expand", "Eq. (aexp)"), ("reproject", "Eq. (areproj)")):
         deviation[col] = table.add(f"max abs deviation from FOM, {name}",
-                                   paper["max_abs_deviation"][col],
-                                   get(result, "max_abs_deviation", col))
-        run.text(f"linear_max_deviation_{col}", get(result, "max_abs_deviation", col),
+                                   paper["max_abs_deviation"][col], result["max_abs_deviation"][col])
+        run.text(f"linear_max_deviation_{col}", result["max_abs_deviation"][col],
                  repeat_of=deviation[col])
     for key in ("linear_range_u_star_min", "linear_range_u_star_max"):
         speeds = [r["u_star"] for r in result["rows"]]
@@ -209,18 +199,16 @@ def linear_part(run: PaperRun, ctx: dict, progress=None) -> None:
         run.text(f"hopf_{col}_error_pct",
                  None if u is None or hopf.get("fom") is None else 100.0 * (u / hopf["fom"] - 1.0))
     order = result["order_study"]
-    fom, k2, k3 = order["fom"], get(order, "expand", "2"), get(order, "expand", "3")
+    fom, k2, k3 = order["fom"], order["expand"]["2"], order["expand"]["3"]
     last = f"U*={order['u_star']:.2f}"
     run.text("order_study_u_star", order["u_star"], uncounted=INPUT,
              reason="the speed of the order study (the last of tab:linear)")
     run.text("growth_fom_u850", fom, repeat_of=table.find(f"{last} FOM"))
     run.text("growth_expand_k2_u850", k2)
     run.text("growth_expand_k3_u850", k3, repeat_of=table.find(f"{last} ROM Eq. (aexp)"))
-    have = None not in (fom, k2, k3)
-    run.text("growth_expand_k3_overshoot_u850", k3 - fom if have else None)
-    run.text("growth_expand_k2_undershoot_u850", fom - k2 if have else None)
-    run.text("growth_expand_k3_error_reduction_pct",
-             100.0 * (1.0 - abs(k3 - fom) / abs(k2 - fom)) if have else None)
+    run.text("growth_expand_k3_overshoot_u850", k3 - fom)
+    run.text("growth_expand_k2_undershoot_u850", fom - k2)
+    run.text("growth_expand_k3_error_reduction_pct", 100.0 * (1.0 - abs(k3 - fom) / abs(k2 - fom)))
 
 
 # ---------------------------------------------------------------- tab:coupling
