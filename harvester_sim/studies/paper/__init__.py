@@ -42,7 +42,9 @@ __all__ = ["Cell", "PARTS", "PaperRun", "Table", "reproduce", "write_report"]
 
 Progress = Callable[[int, int], None]
 
-#: (name, part): the table parts first, in the paper's order, then the figures
+#: (name, part): the table parts first, in the paper's order, then the figures, which read
+#: the studies' results the table parts leave in ``ctx`` ("flutter", "linear", "romfom",
+#: "nfom_cycles", "maps"; "critical_re" is the tab:modes cell later cells repeat)
 PARTS: list[tuple[str, Callable]] = [
     ("tab:modes", linear_cells.modes_part),
     ("verification (chi = 0)", linear_cells.chi0_part),
