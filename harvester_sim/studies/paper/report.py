@@ -9,7 +9,7 @@ import csv
 from pathlib import Path
 
 from ...paper_values import load
-from .cells import NORMALISATION, Cell, Table
+from .cells import FORMULATION, NORMALISATION, Cell, Table
 
 CAPTIONS = {
     "A": "Fig. A. Linear flutter boundary against load resistance, transducer on the plunge "
@@ -105,10 +105,14 @@ def write_report(run, out) -> Path:
              + " By part: " + ", ".join(f"{k} {v:.1f} s" for k, v in run.part_s.items()) + ".\n"]
     for table in run.tables.values():
         stem = _file_stem(table.label)
-        counted = [c for c in table.cells if c.counted]
-        shown = len(table.cells) - len(counted)
-        parts.append(f"## {table.label}: {table.title}\n\n"
-                     f"{sum(c.agrees for c in counted)} of {len(counted)} counted cells agree"
+        counts = []
+        for kind in (FORMULATION, NORMALISATION):
+            counted = [c for c in table.cells if c.counted and c.kind == kind]
+            if counted:
+                counts.append(f"{sum(c.agrees for c in counted)} of {len(counted)} counted "
+                              + ("cells" if kind == FORMULATION else f"{kind} cells") + " agree")
+        shown = sum(not c.counted for c in table.cells)
+        parts.append(f"## {table.label}: {table.title}\n\n" + "; ".join(counts)
                      + (f" ({shown} more shown, not counted)" if shown else "")
                      + f". Files: [{stem}.md]({stem}.md), [{stem}.csv]({stem}.csv).\n\n"
                      f"{table_markdown(table)}")
