@@ -39,7 +39,10 @@ def test_reference_matrices_at_u7():
                                      [0.0038830803, 0.0218590558, 0.2998620505]], atol=1e-10)
     np.testing.assert_allclose(m.W[0, :6], [1.43318175e-4, 1.407e-3, -6.831825e-6, -6.03e-4,
                                             9.0028548e-5, 1.0994163e-3], rtol=1e-7)
-    assert np.all(m.W[1] == 0.0) and np.all(m.W[:, 6:] == 0.0)
+    assert np.all(m.W[1] == 0.0)  # a = -1/2: the circulatory lift has no moment
+    # Küssner columns: (2/mu) psi_n eps_n on the plunge row, no gust load on the flap row
+    np.testing.assert_allclose(m.W[0, 6:], [0.02 * 0.5792 * 0.1393, 0.02 * 0.4208 * 1.802], rtol=1e-13)
+    assert np.all(m.W[2, 6:] == 0.0)
 
 
 def test_unnormalised_mass_matrix_is_symmetric():

@@ -191,8 +191,12 @@ def test_full_basis_reproduces_the_nfom():
     full = nfom(7.4, harvester=CASE)
     x = np.random.default_rng(3).normal(size=(5, 15)) * 0.1
     z = system.project(x)
-    assert system.reconstruct(z) == pytest.approx(x, abs=1e-13)
-    assert system.reconstruct(system.rhs(z)) == pytest.approx(full.rhs(x), abs=1e-13)
+    # V W^T = I to rounding, amplified by the conditioning of the eigenvector basis
+    # (cond(V) ~ 2.8e3: the transducer and Küssner eps3 eigenvectors are nearly parallel)
+    tol = 4 * np.linalg.cond(system.basis) * np.finfo(float).eps * np.abs(x).max()
+    assert tol < 1e-12
+    assert system.reconstruct(z) == pytest.approx(x, abs=tol)
+    assert system.reconstruct(system.rhs(z)) == pytest.approx(full.rhs(x), abs=tol)
 
 
 def test_nrom_contract():

@@ -1,9 +1,13 @@
 """The spectrum of A(U*) with each eigenvalue labelled by its mechanism (tab:modes).
 
 Labels come from the right eigenvectors, not from the ordering of the eigenvalues:
-real modes by the state group that dominates them (Küssner lags, the circuit, the
-Wagner lags), complex pairs by their flap participation (the flap pair) and, among
-the pitch-plunge pairs, by stability (the critical flutter pair first).
+real modes by the state group that dominates them (the circuit, the Wagner lags),
+complex pairs by their flap participation (the flap pair) and, among the pitch-plunge
+pairs, by stability (the critical flutter pair first). The Küssner modes are the only
+ones with a w7/w8 component at all: nothing but the gust input drives those lags, so
+every other eigenvector vanishes there, whereas a Küssner eigenvector also carries the
+structural response its lag loads (large near the transducer pole, which lies next to
+-eps3), so it is recognised by that component, not by dominance.
 """
 from __future__ import annotations
 
@@ -39,17 +43,20 @@ class Mode:
         return MECHANISMS[self.type] + (f", {self.detail}" if self.detail else "")
 
 
+KUSSNER_SHARE = 1e-8
+"""A w7/w8 component above this fraction of the largest marks a Küssner eigenvector
+(the others have exact zeros there, so rounding stays ~1e-16)."""
+
+
 def _real_label(lam: float, vec: np.ndarray, aero) -> tuple[str, str]:
     mag = np.abs(vec)
     n = vec.size
-    groups = {"kussner": mag[12:14].max() if n > 13 else 0.0,
-              "wagner": mag[6:12].max(),
-              "structural": mag[0:6].max()}
+    if n > 13 and mag[12:14].max() > KUSSNER_SHARE * mag.max():
+        return "kussner", "eps3" if mag[12] >= mag[13] else "eps4"
+    groups = {"wagner": mag[6:12].max(), "structural": mag[0:6].max()}
     if n > V:
         groups["transducer"] = mag[V]
     kind = max(groups, key=groups.get)
-    if kind == "kussner":
-        return kind, "eps3" if mag[12] >= mag[13] else "eps4"
     if kind == "wagner":
         rates = {"eps1": aero.eps1, "eps2": aero.eps2}
         branch = min(rates, key=lambda k: abs(lam + rates[k]))

@@ -1,12 +1,17 @@
-"""The batched Heun kernel: many cases of x' = A x + g s(p x), one block of steps each.
+"""The batched Heun kernel: many cases of x' = A x + g s(p x) + B u, one block of steps each.
 
 Heun's step (paper Section 4) on this structure folds into precomputed operators, so a
 step costs one dense matvec instead of two residuals:
 
-    y1 = p x,                         s1 = s(y1)
-    y2 = (p + dt p A) x + dt p g s1,  s2 = s(y2)          (= p (x + dt F(x)))
-    x+ = Phi x + G1 s1 + G2 s2,       Phi = I + dt A + dt^2/2 A^2,
-                                      G1 = dt/2 (I + dt A) g,  G2 = dt/2 g
+    y1 = p x,                                  s1 = s(y1)
+    y2 = (p + dt p A) x + dt p g s1 + dt p B u,  s2 = s(y2)     (= p (x + dt F(x, u)))
+    x+ = Phi x + G1 s1 + G2 s2 + Gu u,  Phi = I + dt A + dt^2/2 A^2,
+                                        G1 = dt/2 (I + dt A) g,  G2 = dt/2 g,
+                                        Gu = dt (I + dt/2 A) B
+
+The input u is held constant over each output interval of ``hold`` steps (zero-order
+hold, both Heun stages see the same u), so its two terms dt p B u and Gu u are formed
+once per interval, not per step; a march without inputs (m = 0) skips them.
 
 The scalars the next step needs first (p x+, (p + dt p A) x+ and the pitch alpha+) are
 linear in (x, s1, s2) too, so they are extra rows of the same matvec: the march carries an
@@ -58,7 +63,9 @@ class StepOperators:
     m_t (b, n, w) is M transposed (row j: the column of x_j); h1, h2 (b, k, w) are H1, H2
     transposed; pg (b, k, k) = dt p g; coeffs (b, k, J) over ``powers`` (J,); ``lift``
     (b, w, n) maps a state to its X. In X, x sits at [0:n], p x at [n:n+k], py x at
-    [n+k:n+2k] and alpha at ``n + 2k``; the rest is zero padding.
+    [n+k:n+2k] and alpha at ``n + 2k``; the rest is zero padding. hu (b, m, w) is the
+    input term rows @ Gu transposed and pb (b, k, m) = dt p B, for m inputs (0 when no
+    system of the batch has any; fewer inputs are padded with zero columns).
     """
 
     m_t: np.ndarray
@@ -70,6 +77,8 @@ class StepOperators:
     lift: np.ndarray
     dt: float
     n: int
+    hu: np.ndarray
+    pb: np.ndarray
 
     @property
     def size(self) -> int:
@@ -78,6 +87,10 @@ class StepOperators:
     @property
     def springs(self) -> int:
         return self.pg.shape[1]
+
+    @property
+    def inputs(self) -> int:
+        return self.hu.shape[1]
 
     def extend(self, cases: np.ndarray, x: np.ndarray) -> np.ndarray:
         """X of the states ``x`` (len(cases), n)."""
@@ -94,6 +107,7 @@ def step_operators(systems: list[PolynomialSystem], dt: float) -> StepOperators:
                          f"got {sorted({s.n for s in systems})}")
     powers = sorted({pw for s in systems for pw in s.powers})
     k = max(s.g.shape[1] for s in systems)
+    m = max(s.inputs for s in systems)
     b = len(systems)
     w = -(-(n + 2 * k + 1) // _LANES) * _LANES
     m_t = np.zeros((b, n, w))
@@ -102,6 +116,8 @@ def step_operators(systems: list[PolynomialSystem], dt: float) -> StepOperators:
     pg = np.zeros((b, k, k))
     coeffs = np.zeros((b, k, len(powers)))
     lift = np.zeros((b, w, n))
+    hu = np.zeros((b, m, w))
+    pb = np.zeros((b, k, m))
     eye = np.eye(n)
     for c, s in enumerate(systems):
         a, kc = s.a, s.g.shape[1]
@@ -121,29 +137,54 @@ def step_operators(systems: list[PolynomialSystem], dt: float) -> StepOperators:
         for j, pw in enumerate(s.powers):
             coeffs[c, :kc, powers.index(pw)] = s.coeffs[:, j]
         lift[c] = rows
+        if s.inputs:
+            bm = np.zeros((n, m))
+            bm[:, :s.inputs] = s.b
+            hu[c] = (rows @ (dt * (bm + (0.5 * dt) * (a @ bm)))).T
+            pb[c] = dt * (p @ bm)
     return StepOperators(m_t, h1, h2, pg, coeffs, np.array(powers, dtype=np.int64), lift,
-                         float(dt), n)
+                         float(dt), n, hu, pb)
+
+
+def input_rows(n_steps: int, hold: int) -> int:
+    """Rows of inputs a march of ``n_steps`` needs with each row held ``hold`` steps."""
+    return -(-n_steps // hold)
 
 
 def advance(ops: StepOperators, cases: np.ndarray, x: np.ndarray, n_steps: int,
-            record_every: int = 0, backend: str | None = None):
+            record_every: int = 0, backend: str | None = None, inputs: np.ndarray | None = None,
+            hold: int | None = None):
     """March cases ``cases`` (indices into ``ops``) ``n_steps`` steps, in place in ``x`` (b, n).
+
+    ``inputs`` (rows, len(cases), m) are zero-order held: row r applies to steps
+    r * hold ... (r + 1) * hold - 1, with ``hold`` = ``record_every`` by default (one row
+    per output step) or ``n_steps`` when nothing is recorded; ``rows`` is
+    :func:`input_rows`. None means u = 0.
 
     Returns ``(peaks, samples)``: peaks (len(cases),) the largest |alpha| over the steps,
     samples (n_steps // record_every, len(cases), n) the states after every
     ``record_every`` steps (empty when ``record_every`` is 0).
     """
     cases = np.ascontiguousarray(cases, dtype=np.int64)
-    m = n_steps // record_every if record_every else 0
-    samples = np.empty((m, cases.size, ops.n))
+    rows = n_steps // record_every if record_every else 0
+    samples = np.empty((rows, cases.size, ops.n))
     peaks = np.zeros(cases.size)
     every = record_every if record_every else n_steps + 1
+    hold = int(hold or record_every or max(n_steps, 1))
+    if inputs is None or ops.inputs == 0:
+        inputs = np.zeros((0, cases.size, 0))
+    else:
+        want = (input_rows(n_steps, hold), cases.size, ops.inputs)
+        inputs = np.ascontiguousarray(inputs, dtype=float)
+        if inputs.shape != want:
+            raise ValueError(f"inputs must have shape {want} (one row per {hold} steps), "
+                             f"got {inputs.shape}")
     big_x = ops.extend(cases, x[cases])
     if check_backend(backend) == "numba":
         _advance_compiled(ops.m_t, ops.h1, ops.h2, ops.pg, ops.coeffs, ops.powers, cases,
-                          big_x, n_steps, every, samples, peaks)
+                          big_x, n_steps, every, samples, peaks, ops.hu, ops.pb, inputs, hold)
     else:
-        _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks)
+        _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks, inputs, hold)
     x[cases] = big_x[:, :ops.n]
     return peaks, samples
 
@@ -155,17 +196,24 @@ def _springs_numpy(y, coeffs, powers):
     return out
 
 
-def _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks):
+def _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks, inputs, hold):
     n, k = ops.n, ops.springs
     m_t, h1, h2 = ops.m_t[cases], ops.h1[cases], ops.h2[cases]
     pg, coeffs = ops.pg[cases], ops.coeffs[cases]
+    forced = inputs.shape[2] > 0
+    hu, pb = ops.hu[cases], ops.pb[cases]
     xx = big_x
     for step in range(n_steps):
+        if forced and step % hold == 0:
+            u = inputs[step // hold]
+            cu, cy = np.einsum("bjw,bj->bw", hu, u), np.einsum("bkj,bj->bk", pb, u)
+        y2 = xx[:, n + k:n + 2 * k] + cy if forced else xx[:, n + k:n + 2 * k]
         s1 = _springs_numpy(xx[:, n:n + k], coeffs, ops.powers)
-        s2 = _springs_numpy(xx[:, n + k:n + 2 * k] + np.einsum("bkl,bl->bk", pg, s1),
-                            coeffs, ops.powers)
+        s2 = _springs_numpy(y2 + np.einsum("bkl,bl->bk", pg, s1), coeffs, ops.powers)
         xx = (np.einsum("bjw,bj->bw", m_t, xx[:, :n]) + np.einsum("bkw,bk->bw", h1, s1)
               + np.einsum("bkw,bk->bw", h2, s2))
+        if forced:
+            xx = xx + cu
         np.maximum(peaks, np.abs(xx[:, n + 2 * k]), out=peaks)
         if (step + 1) % every == 0:
             samples[(step + 1) // every - 1] = xx[:, :n]
@@ -173,21 +221,36 @@ def _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks):
 
 
 def _advance_loops(m_t, h1, h2, pg, coeffs, powers, cases, big_x, n_steps, every, samples,
-                   peaks):
+                   peaks, hu, pb, inputs, hold):
     n = m_t.shape[1]
     w = m_t.shape[2]
     k = pg.shape[1]
+    m = inputs.shape[2]
     npow = powers.shape[0]
     xc = np.empty(w)
     xn = np.empty(w)
     s1 = np.empty(k)
     s2 = np.empty(k)
+    cu = np.zeros(w)
+    cy = np.zeros(k)
     for ci in range(cases.shape[0]):
         c = cases[ci]
         for i in range(w):
             xc[i] = big_x[ci, i]
         peak = 0.0
         for step in range(n_steps):
+            if m > 0 and step % hold == 0:
+                r = step // hold
+                for i in range(w):
+                    cu[i] = 0.0
+                for a in range(k):
+                    cy[a] = 0.0
+                for j in range(m):
+                    uj = inputs[r, ci, j]
+                    for i in range(w):
+                        cu[i] += hu[c, j, i] * uj
+                    for a in range(k):
+                        cy[a] += pb[c, a, j] * uj
             for a in range(k):
                 y = xc[n + a]
                 s = 0.0
@@ -196,6 +259,8 @@ def _advance_loops(m_t, h1, h2, pg, coeffs, powers, cases, big_x, n_steps, every
                 s1[a] = s
             for a in range(k):
                 y = xc[n + k + a]
+                if m > 0:
+                    y += cy[a]
                 for b in range(k):
                     y += pg[c, a, b] * s1[b]
                 s = 0.0
@@ -211,6 +276,9 @@ def _advance_loops(m_t, h1, h2, pg, coeffs, powers, cases, big_x, n_steps, every
             for a in range(k):
                 for i in range(w):
                     xn[i] += h1[c, a, i] * s1[a] + h2[c, a, i] * s2[a]
+            if m > 0:
+                for i in range(w):
+                    xn[i] += cu[i]
             for i in range(w):
                 xc[i] = xn[i]
             alpha = abs(xc[n + 2 * k])

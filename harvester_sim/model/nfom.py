@@ -1,7 +1,35 @@
-"""The fifteen-state nonlinear full-order model, Eqs. (struct)-(fom).
+"""The fifteen-state nonlinear full-order model, Eqs. (struct)-(fom), with its inputs.
 
 Every entry follows MODEL.md sections 2-3; the rows of Eq. (struct) are normalised so
-that the structural diagonal of M is 1 and time is tau = U t / b.
+that the structural diagonal of M is 1 and time is tau = U t / b. The model is a plant
+with two external inputs u = (w_g, u_delta), entering as
+
+    M q'' + C q' + K q + f_nl(q) + W w + kappa e_j v = E u,      x' = A x + f(x) + B u
+
+* **Gust** w_g = w_G / U, the vertical gust velocity at the leading edge (positive up, so
+  a steady w_g acts like a pitch angle alpha = w_g) over the flow speed. Its lift follows
+  Küssner's function psi(tau) = 1 - psi3 e^{-eps3 tau} - psi4 e^{-eps4 tau} through the
+  lag states w7' = -eps3 w7 + w_g, w8' = -eps4 w8 + w_g of Eq. (kussner): by Duhamel's
+  integral with psi(0) taken out, the circulatory gust load on row i is
+
+      g_i [psi(0) w_g + psi3 eps3 w7 + psi4 eps4 w8],
+
+  the same row weights g_i as the Wagner terms (MODEL.md 2.1), because the gust lift,
+  like the circulatory lift, acts at the quarter chord. So W[i, w7] = g_i psi3 eps3,
+  W[i, w8] = g_i psi4 eps4 and E[i, gust] = -g_i psi(0) (zero for the paper's
+  coefficients, psi3 + psi4 = 1) on the plunge and pitch rows. The flap row carries no
+  gust load, as in the paper (Section 2.1: "the flap equation receives no gust
+  contribution"); its gust entries are zero.
+* **Flap hinge moment** u_delta = M_delta / K_delta: the moment M_delta applied by an
+  actuator between wing and flap (positive trailing edge down, like delta), in units of
+  the flap hinge spring K_delta = m b^2 r_delta^2 omega_delta^2 omega_alpha^2 (omega_delta
+  the flap/pitch frequency ratio), i.e. the static flap angle in radians that the moment
+  would hold against the flap spring alone. It enters the flap row only (an internal
+  moment does no work on alpha or xi): with that row divided by m b^2 r_delta^2 (U/b)^2,
+  E[flap, flap_moment] = (omega_delta / U*)^2, the flap stiffness k_delta.
+
+With w_g = 0 and u_delta = 0 the Küssner states stay identically zero and every result of
+the paper is unchanged (MODEL.md 2.5).
 """
 from __future__ import annotations
 
@@ -11,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .parameters import Aerodynamics, Harvester, Section, check_u_star
-from .system import PolynomialSystem
+from .system import FLAP_MOMENT, GUST, PolynomialSystem
 from .theodorsen import theodorsen_constants
 
 _DOF = {"plunge": 0, "pitch": 1, "flap": 2}
@@ -24,14 +52,16 @@ class Matrices:
     M: np.ndarray       # (3, 3) inertia, structural plus non-circulatory
     C: np.ndarray       # (3, 3) damping, non-circulatory plus quasi-steady circulatory
     K: np.ndarray       # (3, 3) stiffness, structural plus circulatory
-    W: np.ndarray       # (3, 8) lag-state forcing (Küssner columns zero, w_g = 0)
+    W: np.ndarray       # (3, 8) lag-state forcing, Wagner w1..w6 and Küssner w7, w8
     kappa: float        # chi k_j, the transducer back-coupling on row j
     stiffness: np.ndarray  # (3,) linear structural stiffnesses k_xi, k_alpha, k_delta
+    E: np.ndarray       # (3, 2) input loads (right-hand side) of u = (w_g, u_delta)
 
 
 def matrices(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerodynamics(),
              harvester: Harvester = Harvester()) -> Matrices:
-    """M, C, K, W and kappa of Eq. (struct) at reduced velocity ``u_star`` (MODEL.md 2.2-2.5)."""
+    """M, C, K, W, kappa and the input loads E of Eq. (struct) at reduced velocity
+    ``u_star`` (MODEL.md 2.2-2.5; the Küssner columns and E as in the module docstring)."""
     u = check_u_star(u_star)
     s = section
     T = theodorsen_constants(s.c, s.a_h)
@@ -68,13 +98,20 @@ def matrices(u_star: float, section: Section = Section(), aero: Aerodynamics = A
     K_nc[2, 2] = (T.T5 - T.T4 * T.T10) / (pi * pi * mu * rd2)
     K = np.diag(k) + K_nc + np.outer(g, phi0 * qd + S * qv)
 
-    # lag columns: (coordinate driving it, Wagner term); Küssner columns stay zero
+    # lag columns: (coordinate driving it, Wagner term), then the Küssner gust lags, whose
+    # load skips the flap row (the paper's simplification)
     W = np.zeros((3, 8))
     for col, (dof, psi, eps) in enumerate(_wagner_lags(aero)):
         W[:, col] = g * psi * eps * (qd[dof] - eps * qv[dof])
+    g_gust = g * np.array([1.0, 1.0, 0.0])
+    W[:, 6] = g_gust * aero.psi3 * aero.eps3
+    W[:, 7] = g_gust * aero.psi4 * aero.eps4
+    E = np.zeros((3, 2))
+    E[:, GUST] = -g_gust * (1.0 - aero.psi3 - aero.psi4)
+    E[2, FLAP_MOMENT] = k[2]
 
     kappa = harvester.chi * k[_DOF[harvester.mounting]] if harvester.enabled else 0.0
-    return Matrices(M=M, C=C, K=K, W=W, kappa=kappa, stiffness=k)
+    return Matrices(M=M, C=C, K=K, W=W, kappa=kappa, stiffness=k, E=E)
 
 
 def _wagner_lags(aero: Aerodynamics):
@@ -116,12 +153,29 @@ def _assemble(mats: Matrices, u: float, aero: Aerodynamics, harvester: Harvester
     return A
 
 
+def input_matrix(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerodynamics(),
+                 harvester: Harvester = Harvester()) -> np.ndarray:
+    """B(U*) of x' = A x + f(x) + B u, u = (w_g, u_delta): n x 2 (n = 15, or 14 without
+    harvester). Rows 3-5 are M^-1 E, rows w7 and w8 take w_g (Eq. (kussner)); the gust
+    column does not depend on U*, the flap column scales as (omega_delta/U*)^2."""
+    u = check_u_star(u_star)
+    return _input_matrix(matrices(u, section, aero, harvester), harvester)
+
+
+def _input_matrix(mats: Matrices, harvester: Harvester) -> np.ndarray:
+    B = np.zeros((15 if harvester.enabled else 14, 2))
+    B[3:6] = np.linalg.solve(mats.M, mats.E)
+    B[12:14, GUST] = 1.0
+    return B
+
+
 def nfom(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerodynamics(),
          harvester: Harvester = Harvester()) -> PolynomialSystem:
-    """The NFOM x' = A(U*) x + f(x; U*) of Eq. (fom) as a :class:`PolynomialSystem`.
+    """The NFOM x' = A(U*) x + f(x; U*) + B(U*) u of Eq. (fom) as a :class:`PolynomialSystem`.
 
     f(x) = [0; -M^-1 f_nl(q); 0; 0] with f_nl of Eq. (nonlin); springs whose cubic and
     quintic coefficients both vanish are dropped (only the pitch spring, for the paper).
+    B is :func:`input_matrix`.
     """
     u = check_u_star(u_star)
     mats = matrices(u, section, aero, harvester)
@@ -139,7 +193,8 @@ def nfom(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerod
         p[col, dof] = 1.0
     info = {"model": "nfom", "u_star": u, "mounting": harvester.mounting,
             "chi": harvester.chi, "r": harvester.r}
-    return PolynomialSystem(a=A, g=g, p=p, coeffs=poly[active], powers=(3, 5), info=info)
+    return PolynomialSystem(a=A, g=g, p=p, coeffs=poly[active], powers=(3, 5), info=info,
+                            b=_input_matrix(mats, harvester))
 
 
 def power_reference_factor(mounting: str, section: Section = Section()) -> float:

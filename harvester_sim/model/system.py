@@ -2,12 +2,14 @@
 
 Both models have the form (DESIGN.md; Eqs. (fom) and (reduced))
 
-    x' = A x + sum_k g_k s_k(p_k . x),     s_k(y) = sum_j c_kj y**powers[j]
+    x' = A x + sum_k g_k s_k(p_k . x) + B u(tau),     s_k(y) = sum_j c_kj y**powers[j]
 
 with each polynomial spring acting along one coordinate: ``p`` (k, n) picks the
 coordinate, ``g`` (n, k) is the column of -M^-1 lifted to the state (projected by W^T
-for a reduced model), ``coeffs`` (k, len(powers)) the spring polynomial. Everything
-downstream (march, measurement, node, log, orbits) takes a ``PolynomialSystem`` and
+for a reduced model), ``coeffs`` (k, len(powers)) the spring polynomial. ``b`` (n, m) is
+the input matrix of the external inputs u = (w_g, u_delta) (:data:`INPUT_NAMES`; W^T B
+for a reduced model), see :func:`harvester_sim.model.input_matrix`. Everything downstream
+(march, measurement, node, log, orbits, linear analyses) takes a ``PolynomialSystem`` and
 never asks which model it is.
 """
 from __future__ import annotations
@@ -23,6 +25,10 @@ LAGS = slice(6, 14)
 V = 14
 FULL_STATE_NAMES = ("xi", "alpha", "delta", "xi_dot", "alpha_dot", "delta_dot",
                     "w1", "w2", "w3", "w4", "w5", "w6", "w7", "w8", "v")
+# The external inputs u, columns of B: the gust w_g = (vertical gust velocity, positive
+# up)/U and the flap hinge moment u_delta = M_delta / K_delta (see model.nfom).
+GUST, FLAP_MOMENT = 0, 1
+INPUT_NAMES = ("gust", "flap_moment")
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +45,7 @@ class PolynomialSystem:
     basis : (N, n) reconstruction x_full = basis @ z; identity (None) for the NFOM.
     projector : (n, N) projection z = projector @ x_full (W^T for an NROM); None for the NFOM.
     info : case description (model, u_star, mounting, chi, r, ...), for logs and output.
+    b : (n, m) input matrix of x' = ... + B u; None for a system without inputs (m = 0).
     """
 
     a: np.ndarray
@@ -49,6 +56,7 @@ class PolynomialSystem:
     basis: np.ndarray | None = None
     projector: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    b: np.ndarray | None = None
 
     def __post_init__(self):
         a = np.asarray(self.a, dtype=float)
@@ -59,7 +67,8 @@ class PolynomialSystem:
         k = g.shape[1]
         p = np.asarray(self.p, dtype=float).reshape(k, n)
         coeffs = np.asarray(self.coeffs, dtype=float).reshape(k, len(self.powers))
-        for name, value in (("a", a), ("g", g), ("p", p), ("coeffs", coeffs)):
+        b = np.zeros((n, 0)) if self.b is None else np.asarray(self.b, dtype=float).reshape(n, -1)
+        for name, value in (("a", a), ("g", g), ("p", p), ("coeffs", coeffs), ("b", b)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         if self.basis is not None:
@@ -79,6 +88,11 @@ class PolynomialSystem:
     def n(self) -> int:
         """Number of states."""
         return self.a.shape[0]
+
+    @property
+    def inputs(self) -> int:
+        """Number of external inputs m (columns of B)."""
+        return self.b.shape[1]
 
     @property
     def full_dim(self) -> int:
@@ -103,10 +117,12 @@ class PolynomialSystem:
         """The polynomial part f(x), batched over leading axes of ``x`` (..., n)."""
         return self.springs(x @ self.p.T) @ self.g.T
 
-    def rhs(self, x: np.ndarray) -> np.ndarray:
-        """The residual F(x) = A x + f(x) of Eq. (fom) or (reduced); ``x`` is (..., n)."""
+    def rhs(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """The residual F(x) = A x + f(x) (+ B u) of Eq. (fom) or (reduced); ``x`` is
+        (..., n), the inputs ``u`` (..., m) or None for u = 0."""
         x = np.asarray(x, dtype=float)
-        return x @ self.a.T + self.nonlinear(x)
+        out = x @ self.a.T + self.nonlinear(x)
+        return out if u is None else out + np.asarray(u, dtype=float) @ self.b.T
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """dF/dx at ``x`` (..., n) -> (..., n, n); analytic, from the springs."""

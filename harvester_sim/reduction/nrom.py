@@ -1,10 +1,13 @@
 """The nonlinear reduced-order model as a PolynomialSystem, Eq. (reduced).
 
-    z' = A_r(U*) z + W^T g s(p V z),    x = V z,    z0 = W^T x0
+    z' = A_r(U*) z + W^T g s(p V z) + W^T B(U*) u,    x = V z,    z0 = W^T x0
 
 The projected springs keep the structured form of the NFOM (g -> W^T g, p -> p V), so
 the reduced model is marched, measured and logged by exactly the code that serves the
-NFOM. The general matrix-free C_r of :mod:`.frechet` equals this form for a cubic F
+NFOM. The inputs u = (w_g, u_delta) enter through the projected input matrix W^T B(U*)
+at the marched U* under either treatment (B is exact and cheap; only A_r carries a
+velocity treatment). The gust reaches the retained modes through the w7/w8 components
+of their left eigenvectors. The general matrix-free C_r of :mod:`.frechet` equals this form for a cubic F
 (checked in the tests) and is available from :func:`reduced_cubic`.
 
 Conventions (MODEL.md section 4, the paper's defaults): the cubic is taken at U*_ref
@@ -18,7 +21,8 @@ from functools import lru_cache, partial
 
 import numpy as np
 
-from ..model import Aerodynamics, Harvester, PolynomialSystem, Section, check_u_star, jacobian, nfom
+from ..model import (Aerodynamics, Harvester, PolynomialSystem, Section, check_u_star,
+                     input_matrix, jacobian, nfom)
 from ..model.parameters import check_real
 from .basis import Basis, modal_basis, parse_basis
 from .frechet import DEFAULT_STEP, SymmetricCubic, cubic_operator
@@ -111,7 +115,8 @@ def nrom(u_star: float, harvester: Harvester = Harvester(), *, basis="critical,s
     cubic_at : U* of the cubic operator: ``"u_ref"``, ``"u_star"``, or None for the
         paper's convention (U*_ref under expand, U* under reproject).
 
-    Returns a system with ``basis`` = V (N, q) and ``projector`` = W^T (q, N).
+    Returns a system with ``basis`` = V (N, q), ``projector`` = W^T (q, N) and input
+    matrix ``b`` = W^T B(U*) (q, 2).
     """
     u = check_u_star(u_star)
     treatment = check_treatment(treatment)
@@ -124,8 +129,9 @@ def nrom(u_star: float, harvester: Harvester = Harvester(), *, basis="critical,s
     info = {"model": "nrom", "treatment": treatment, "basis": red.basis.spec, "q": red.basis.q,
             "u_ref": red.u_ref, "u_star": u, "order": int(order), "u_cubic": u_cubic,
             "mounting": harvester.mounting, "chi": harvester.chi, "r": harvester.r}
+    b = W.T @ input_matrix(u, section, aero, harvester)
     return PolynomialSystem(a=a_r, g=W.T @ full.g, p=full.p @ V, coeffs=full.coeffs,
-                            powers=full.powers, basis=V, projector=W.T, info=info)
+                            powers=full.powers, basis=V, projector=W.T, info=info, b=b)
 
 
 def reduced_cubic(system: PolynomialSystem, section: Section = Section(),
