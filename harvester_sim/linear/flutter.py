@@ -1,7 +1,8 @@
 """The linear flutter boundary and the flutter branch (paper Section 5.2, tab:linear).
 
 Both take any callable ``jacobian(u_star) -> (n, n)`` so the same code serves the NFOM
-and either reduced operator.
+and either reduced operator; :func:`stability_boundary` takes any spectrum (e.g. the
+continuous-equivalent eigenvalues of a sampled closed loop, linear.closed_loop).
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from scipy.optimize import brentq
 from ..model.parameters import check_u_star
 
 Jacobian = Callable[[float], np.ndarray]
+Spectrum = Callable[[float], np.ndarray]
 
 
 def growth_rate(jacobian: Jacobian, u_star: float) -> float:
@@ -34,17 +36,27 @@ def flutter_boundary(jacobian: Jacobian, u_min: float = 4.0, u_max: float = 10.0
     Brackets the crossing by a scan of ``step`` and refines it with Brent's method to
     ``xtol`` (MODEL.md section 4). Returns None if no crossing lies in the range.
     """
+    return stability_boundary(lambda u: np.linalg.eigvals(jacobian(u)), u_min, u_max, step, xtol)
+
+
+def stability_boundary(spectrum: Spectrum, u_min: float = 4.0, u_max: float = 10.0,
+                       step: float = 0.01, xtol: float = 1e-10) -> FlutterPoint | None:
+    """Lowest U* in [u_min, u_max] where the largest real part of ``spectrum(U*)``
+    crosses zero from below (the scan and refinement of :func:`flutter_boundary`)."""
     u_min, u_max = check_u_star(u_min), check_u_star(u_max)
     if not u_max > u_min or not step > 0:
         raise ValueError("need u_max > u_min and step > 0")
+
+    def rate(u):
+        return float(spectrum(u).real.max())
     grid = np.linspace(u_min, u_max, int(round((u_max - u_min) / step)) + 1)
-    rates = np.array([growth_rate(jacobian, u) for u in grid])
+    rates = np.array([rate(u) for u in grid])
     up = np.nonzero((rates[:-1] < 0.0) & (rates[1:] >= 0.0))[0]
     if up.size == 0:
         return None
     lo, hi = grid[up[0]], grid[up[0] + 1]
-    u_f = brentq(lambda u: growth_rate(jacobian, u), lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
-    lam = np.linalg.eigvals(jacobian(u_f))
+    u_f = brentq(rate, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
+    lam = spectrum(u_f)
     crit = lam[np.argmax(lam.real)]
     return FlutterPoint(u_star=float(u_f), omega=float(abs(crit.imag)))
 

@@ -10,6 +10,7 @@ import re
 
 from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
                       harvester_from, system_from)
+from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
 # error key -> LcoResult key of the quantity compared
 COMPARED = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
@@ -39,6 +40,7 @@ def register(sub) -> None:
                    help="add the NROM errors in per cent against the NFOM (needs --model nrom)")
     p.add_argument("--method", choices=("march", "shooting"), default="march")
     add_march_arguments(p)
+    add_turbulent_lco_arguments(p)  # --gust dryden: the cycle in turbulence (commands/gust.py)
     add_json(p)
     p.set_defaults(func=run_lco)
 
@@ -85,6 +87,8 @@ def relative_errors(nrom_case: dict, nfom_case: dict) -> dict:
 
 
 def run_lco(args) -> int:
+    if args.gust:
+        return run_turbulent_lco(args)
     if args.compare and args.model != "nrom":
         raise ValueError("--compare needs --model nrom (it compares the NROM with the NFOM)")
     cases = _solve(args, _systems(args, args.model))

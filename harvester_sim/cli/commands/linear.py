@@ -1,7 +1,9 @@
-"""modes, flutter, flutter-table, branch: the linear analyses of issue 2."""
+"""modes, flutter (open loop, or with flap feedback beside it), flutter-table, branch:
+the linear analyses."""
 from __future__ import annotations
 
 from ..common import add_case_arguments, add_json, emit, harvester_from
+from .closed_loop import add_flap_feedback_arguments, closed_loop_payload, feedback_from
 
 BRANCH_DEFAULT = [6.0, 6.2, 6.4, 6.6, 6.8, 7.0, 7.25, 7.5, 7.75, 8.0, 8.25, 8.5]
 
@@ -16,6 +18,7 @@ def register(sub) -> None:
     add_case_arguments(p, u_default=None)
     p.add_argument("--u-min", type=float, default=4.0)
     p.add_argument("--u-max", type=float, default=10.0)
+    add_flap_feedback_arguments(p)
     add_json(p)
     p.set_defaults(func=run_flutter)
 
@@ -57,6 +60,7 @@ def _flutter(harvester, u_min=4.0, u_max=10.0):
 
 
 def run_flutter(args) -> int:
+    law = feedback_from(args)  # validated before the work starts
     point = _flutter(harvester_from(args), args.u_min, args.u_max)
     if point is None:
         payload = {"u_star_flutter": None, "omega_flutter": None}
@@ -64,6 +68,9 @@ def run_flutter(args) -> int:
     else:
         payload = {"u_star_flutter": point.u_star, "omega_flutter": point.omega}
         text = f"U*_F = {point.u_star:.6f}, flutter frequency {point.omega:.6f} per unit tau"
+    if law is not None:
+        payload["closed_loop"], closed = closed_loop_payload(args, law)
+        text = f"open loop:   {text}\nclosed loop: {closed}"
     return emit(args, payload, text)
 
 

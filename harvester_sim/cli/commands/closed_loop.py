@@ -1,0 +1,166 @@
+"""Flap feedback: the options of ``flutter --flap-feedback`` and ``flap-gain`` (the gain
+on one state that raises the closed-loop flutter speed most within an actuator bound)."""
+from __future__ import annotations
+
+from ..common import add_case_arguments, add_json, emit, harvester_from
+
+DEFAULT_SAMPLE_RATE = 50.0  # the node's sample_rate, per simulated second
+
+
+def add_loop_arguments(parser) -> None:
+    """--sample-rate, --delay, --omega-alpha: how the loop is closed."""
+    parser.add_argument("--sample-rate", type=float, default=None, metavar="HZ",
+                        help="sampled loop: samples per simulated second, command held between "
+                             "(default: continuous feedback)")
+    parser.add_argument("--delay", type=float, nargs="?", const=1.0, default=0.0, metavar="D",
+                        help="latency of the sampled loop in samples, 0..1 (alone: one sample); "
+                             f"implies --sample-rate {DEFAULT_SAMPLE_RATE:g} if none is given")
+    parser.add_argument("--omega-alpha", type=float, default=10.0,
+                        help="pitch frequency [rad/s] mapping tau to seconds (tau = U* omega_alpha t)")
+
+
+def add_flap_feedback_arguments(parser) -> None:
+    parser.add_argument("--flap-feedback", nargs="+", default=None, metavar="STATE=K",
+                        help="static feedback u_delta = -sum K y on the flap hinge moment, y any "
+                             "state (xi, alpha, delta, xi_dot, alpha_dot, ..., v): prints the "
+                             "closed-loop flutter speed beside the open-loop one")
+    add_loop_arguments(parser)
+
+
+def _law(args, gains):
+    from ...linear.closed_loop import FlapFeedback
+    rate = args.sample_rate
+    if rate is None and args.delay:
+        rate = DEFAULT_SAMPLE_RATE
+    return FlapFeedback(gains, rate, args.delay, args.omega_alpha)
+
+
+def feedback_from(args):
+    """The FlapFeedback of --flap-feedback and the loop options, or None without it."""
+    if args.flap_feedback is None:
+        return None
+    from ...linear.closed_loop import parse_gains
+    return _law(args, parse_gains(args.flap_feedback))
+
+
+def _build(args):
+    from functools import partial
+
+    from ...model import nfom
+    return partial(nfom, harvester=harvester_from(args))
+
+
+def describe(law) -> str:
+    gains = ", ".join(f"{k:g} {name}" for name, k in law.gains.items())
+    if law.sample_rate is None:
+        loop = "continuous"
+    else:
+        loop = f"sampled at {law.sample_rate:g}/s" + (f", delay {law.delay:g} sample" if law.delay else "")
+    return f"u_delta = -({gains}), {loop}"
+
+
+def _flutter_text(result) -> str:
+    if result.unstable_at_u_min:
+        return "unstable already at the lowest U* scanned"
+    if result.u_star is None:
+        return "no flutter crossing in the range scanned"
+    if result.omega < 1e-9:
+        return f"U*_F = {result.u_star:.6f}, a real root: static divergence, not flutter"
+    return f"U*_F = {result.u_star:.6f}, flutter frequency {result.omega:.6f} per unit tau"
+
+
+def _loop_payload(law, result) -> dict:
+    return {"u_star_flutter": result.u_star, "omega_flutter": result.omega,
+            "unstable_at_u_min": result.unstable_at_u_min, "gains": dict(law.gains),
+            "sample_rate": law.sample_rate, "delay": law.delay, "omega_alpha": law.omega_alpha}
+
+
+def closed_loop_payload(args, law) -> tuple[dict, str]:
+    """(JSON object, text line) of the closed-loop flutter boundary of ``law``."""
+    from ...linear.closed_loop import closed_loop_flutter
+    result = closed_loop_flutter(_build(args), law, args.u_min, args.u_max)
+    return _loop_payload(law, result), f"{_flutter_text(result)}  [{describe(law)}]"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("flap-gain",
+                       help="gain on one state that maximises the closed-loop flutter speed "
+                            "within a flap-moment bound")
+    add_case_arguments(p, u_default=None)
+    p.add_argument("--state", required=True, help="fed-back state (xi, alpha, alpha_dot, ...)")
+    p.add_argument("--max-flap-moment", type=float, default=None,
+                   help="bound on |u_delta| at the open-loop limit cycle of --lco-u-star "
+                        "(sets the gain range)")
+    p.add_argument("--lco-u-star", type=float, default=7.0,
+                   help="U* of the open-loop limit cycle whose amplitude of STATE sets the bound")
+    p.add_argument("--k-min", type=float, default=None, help="lowest gain (default -bound)")
+    p.add_argument("--k-max", type=float, default=None, help="highest gain (default +bound)")
+    p.add_argument("--n-scan", type=int, default=41, help="gains scanned before refining")
+    p.add_argument("--u-min", type=float, default=4.0)
+    p.add_argument("--u-max", type=float, default=12.0)
+    add_loop_arguments(p)
+    add_json(p)
+    p.set_defaults(func=run_flap_gain)
+
+
+def lco_amplitude(system, state: str) -> float:
+    """Largest |state| over the settled open-loop limit cycle of ``system`` (paper march)."""
+    from ...march import find_lco
+    from ...model.system import FULL_STATE_NAMES
+    result = find_lco(system, keep_history=True)
+    if result.history is None:
+        raise ValueError(f"no limit cycle at U* = {system.info['u_star']:g} ({result.status}); "
+                         f"choose an --lco-u-star above flutter")
+    return float(abs(result.history["x"][:, FULL_STATE_NAMES.index(state)]).max())
+
+
+def run_flap_gain(args) -> int:
+    import numpy as np
+
+    from ...linear.closed_loop import best_gain, check_gains, closed_loop_flutter, gain_bound
+    check_gains({args.state: 0.0})
+    if isinstance(args.n_scan, bool) or args.n_scan < 3:
+        raise ValueError(f"--n-scan must be at least 3, got {args.n_scan}")
+    law = _law(args, {args.state: 0.0})
+    build = _build(args)
+    bound = amplitude = None
+    if args.max_flap_moment is not None:
+        amplitude = lco_amplitude(build(args.lco_u_star), args.state)
+        bound = gain_bound(args.max_flap_moment, amplitude)
+    k_min = args.k_min if args.k_min is not None else (-bound if bound else None)
+    k_max = args.k_max if args.k_max is not None else (bound if bound else None)
+    if k_min is None or k_max is None:
+        raise ValueError("give --max-flap-moment, or the gain range --k-min and --k-max")
+    open_loop = closed_loop_flutter(build, law, args.u_min, args.u_max)
+    best = best_gain(build, law, args.state, k_min, k_max, args.n_scan, args.u_min, args.u_max)
+    payload = {"state": args.state, "open_loop": _loop_payload(law, open_loop),
+               "lco_u_star": args.lco_u_star if amplitude is not None else None,
+               "lco_amplitude": amplitude, "max_flap_moment": args.max_flap_moment,
+               "gain_range": [k_min, k_max], "best_gain": best.gain,
+               "closed_loop": _loop_payload(law.with_gains({args.state: best.gain}), best.flutter),
+               "commanded_moment_at_lco": (abs(best.gain) * amplitude if amplitude else None),
+               "scan": [{"gain": float(k), "u_star_flutter": float(s) if np.isfinite(s) else None,
+                         "unstable_at_u_min": bool(s == -np.inf)}
+                        for k, s in zip(best.gains, best.speeds)]}
+
+    def text():
+        lines = [f"flap feedback on {args.state}, mounting {args.mounting}, chi = {args.chi:g}, "
+                 f"r = {args.r:g}; U* scanned {args.u_min:g} .. {args.u_max:g}",
+                 f"open loop:  {_flutter_text(open_loop)}"]
+        if amplitude is not None:
+            lines.append(f"open-loop limit cycle at U* = {args.lco_u_star:g}: |{args.state}| <= "
+                         f"{amplitude:.6g}, so |u_delta| <= {args.max_flap_moment:g} needs "
+                         f"|K| <= {bound:.6g}")
+        lines.append(f"{'K':>12} {'U*_F':>10}")
+        for row in payload["scan"]:
+            value = ("unstable at U*_min" if row["unstable_at_u_min"] else
+                     f"> {args.u_max:g}" if row["u_star_flutter"] is None else
+                     f"{row['u_star_flutter']:10.4f}")
+            lines.append(f"{row['gain']:12.5g} {value:>10}")
+        lines.append(f"best: K = {best.gain:.6g}: {_flutter_text(best.flutter)}  "
+                     f"[{describe(law.with_gains({args.state: best.gain}))}]")
+        if amplitude is not None:
+            lines.append(f"commanded |u_delta| on the open-loop cycle: "
+                         f"{payload['commanded_moment_at_lco']:.4g}")
+        return "\n".join(lines)
+    return emit(args, payload, text)
