@@ -87,7 +87,7 @@ def _gust_text(title: str, result: dict) -> str:
         lines.append(f"{'':12} {'static (linear)':>16} {'peak':>12} {'final':>12}")
         for n in names:
             static = lin["static"].get(n)
-            lines.append(f"{n:12} {'' if static is None else format(static, '16.6g')} "
+            lines.append(f"{n:12} {'--' if static is None else format(static, '.6g'):>16} "
                          f"{hist['peak'][n]:12.6g} {hist['final'][n]:12.6g}")
         if "energy" in hist:
             lines.append(f"peak power {hist['peak']['power']:.6g}, energy harvested "
