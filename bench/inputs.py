@@ -13,26 +13,20 @@ from __future__ import annotations
 
 import os
 import sys
-import time
+from pathlib import Path
 
 import numpy as np
 
-from harvester_sim.march import initial_state, integrate
-from harvester_sim.model import nfom
-from harvester_sim.model.turbulence import Dryden
-from harvester_sim.reduction import nrom
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from march import best_of  # noqa: E402  (the march benchmark's timing helper)
+
+from harvester_sim.march import initial_state, integrate  # noqa: E402
+from harvester_sim.model import nfom  # noqa: E402
+from harvester_sim.model.turbulence import Dryden  # noqa: E402
+from harvester_sim.reduction import nrom  # noqa: E402
 
 BLOCK = 20000
 OUTPUT_STEP = 28  # Heun steps per sample at U* = 7, omega_alpha = 10, 50 samples/s
-
-
-def best_of(fn, repeat: int = 7) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def main() -> int:
@@ -44,7 +38,7 @@ def main() -> int:
     for name, system in (("NFOM", nfom(7.0)), ("NROM", nrom(7.0))):
         x0 = initial_state(system)
         integrate(system, x0, 10, inputs=per_step[:10])
-        base = best_of(lambda: integrate(system, x0, BLOCK, record_every=BLOCK))
+        base = best_of(lambda: integrate(system, x0, BLOCK, record_every=BLOCK), 7)
         held = best_of(lambda: integrate(system, x0, BLOCK, record_every=1, inputs=per_step))
         plain = best_of(lambda: integrate(system, x0, BLOCK, record_every=1))
         sampled = best_of(lambda: integrate(system, x0, BLOCK - BLOCK % OUTPUT_STEP,

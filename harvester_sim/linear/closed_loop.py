@@ -38,7 +38,7 @@ from scipy.optimize import minimize_scalar
 
 from ..model.parameters import check_real, check_u_star
 from ..model.system import FLAP_MOMENT, FULL_STATE_NAMES, PolynomialSystem
-from .flutter import FlutterPoint, stability_boundary
+from .flutter import stability_boundary
 from .response import output_matrix, zoh
 
 Build = Callable[[float], PolynomialSystem]
@@ -105,16 +105,22 @@ class FlapFeedback:
 
     def row(self, system: PolynomialSystem) -> np.ndarray:
         """k^T in the system's own coordinates, (n,): u_delta = -row . z."""
-        k = np.zeros(output_matrix(system).shape[0])
+        c = output_matrix(system)
+        k = np.zeros(c.shape[0])
         for name, gain in self.gains.items():
             k[FULL_STATE_NAMES.index(name)] = gain
-        return k @ output_matrix(system)
+        return k @ c
 
     def period(self, u_star: float) -> float | None:
         """The sample period in tau, U* omega_alpha / sample_rate (None if continuous)."""
         if self.sample_rate is None:
             return None
         return check_u_star(u_star) * self.omega_alpha / self.sample_rate
+
+    def _system_period(self, system: PolynomialSystem) -> float:
+        if "u_star" not in system.info:
+            raise ValueError("a sampled loop needs the system's U* (info['u_star']) for its period")
+        return self.period(system.info["u_star"])
 
     def loop_matrix(self, system: PolynomialSystem) -> np.ndarray:
         """The closed-loop matrix: A - b k^T (continuous), or the discrete transition."""
@@ -123,8 +129,7 @@ class FlapFeedback:
         k = self.row(system)
         if self.sample_rate is None:
             return system.a - np.outer(system.b[:, FLAP_MOMENT], k)
-        phi, gamma_a, gamma_b = _sampled_plant(system, self.period(system.info["u_star"]),
-                                               self.delay)
+        phi, gamma_a, gamma_b = _sampled_plant(system, self._system_period(system), self.delay)
         if not self.delay:
             return phi - np.outer(gamma_b, k)
         n = system.n
@@ -137,12 +142,12 @@ class FlapFeedback:
         lam = np.linalg.eigvals(self.loop_matrix(system))
         if self.sample_rate is None:
             return lam
-        t = self.period(system.info["u_star"])
+        t = self._system_period(system)
         # mu = 0 (the delay state without feedback) is an infinitely fast decay
         return (np.log(np.maximum(np.abs(lam), np.finfo(float).tiny)) + 1j * np.angle(lam)) / t
 
 
-@lru_cache(maxsize=4096)
+@lru_cache(maxsize=1024)
 def _sampled_plant(system: PolynomialSystem, period: float, delay: float):
     """(Phi, Gamma_a, Gamma_b) of the flap input over one sample with the command
     switching at ``delay`` samples; cached, since a gain sweep revisits the same systems
@@ -182,7 +187,7 @@ class ClosedLoopFlutter:
 
     @property
     def speed(self) -> float:
-        """U*_F for optimisation: u_min counts for an unstable loop, +inf for no crossing."""
+        """U*_F for ranking gains: -inf for a loop unstable at u_min, +inf for no crossing."""
         return self.u_star if self.u_star is not None else (-np.inf if self.unstable_at_u_min else np.inf)
 
 
@@ -239,6 +244,7 @@ def best_gain(build: Build, law: FlapFeedback, state: str, k_min: float, k_max: 
     i = int(np.argmax(speeds))
     if np.isfinite(speeds[i]):
         lo, hi = gains[max(i - 1, 0)], gains[min(i + 1, n_scan - 1)]
+
         def loss(k):  # finite for the optimiser: an unstable loop ranks below any flutter
             return -np.clip(flutter_speed_vs_gain(build, law, state, [k], u_min, u_max, step)[0],
                             u_min - 1.0, u_max + 1.0)
