@@ -1,12 +1,118 @@
-"""Shared pieces of the sub-commands: case arguments, JSON output, progress display."""
+"""Shared pieces of the sub-commands: case arguments, their validation, JSON output,
+progress display."""
 from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+from ..ros.parameters import BY_NAME
+
+
+def _range(name: str) -> tuple[float, float]:
+    spec = BY_NAME[name]
+    return spec.low, spec.high
+
+
+# Every numeric argument of every sub-command, by its argparse dest: (low, high, kind),
+# closed ranges; "open" excludes the lower bound. The case and march ranges are the live
+# node's (one table, ros.parameters), where the model and the march are valid.
+U_STAR = _range("u_star")
+ARGUMENT_RANGES = {
+    "u_star": (*U_STAR, "real"), "u_ref": (*_range("u_ref"), "real"),
+    "u_from": (*U_STAR, "real"), "u_min": (*U_STAR, "real"), "u_max": (*U_STAR, "real"),
+    "chi": (*_range("chi"), "real"), "r": (*_range("r"), "real"),
+    "dt": (*_range("dt"), "real"),
+    "block_steps": (1, 200_000, "int"),       # ten paper blocks; recorded for measurement
+    "max_blocks": (1, 1000, "int"),
+    "tol": (0.0, 1.0, "open"), "floor": (0.0, 1.0, "open"),
+    "max_step": (0.0, 100.0, "open"),
+    "order": (0, 8, "int"),
+    "workers": (1, 256, "int"),
+}
+CONTINUATION_RANGES = {"u_star": U_STAR, "r": _range("r"), "chi": _range("chi")}
+"""--to of branch-lco, by --parameter."""
+OUTPUT_FILES = ("plot", "out")
+"""Path arguments that name a file to write (a folder for ``paper --out``)."""
+
+
+def check_number(name: str, value, low: float, high: float, kind: str = "real"):
+    """``value`` finite and within [low, high] ((low, high] for kind "open"), an integer
+    for kind "int"; ValueError naming the option otherwise."""
+    option = "--" + name.replace("_", "-")
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            check_number(name, v, low, high, kind)
+        return value
+    ok = math.isfinite(value) and (low < value if kind == "open" else low <= value) \
+        and value <= high
+    if not ok:
+        bounds = f"{'(' if kind == 'open' else '['}{low:g}, {high:g}]"
+        what = "an integer" if kind == "int" else "a finite number"
+        raise ValueError(f"{option} must be {what} in {bounds}, got {value!r}")
+    return value
+
+
+def output_file(option: str, path: str, *, image: bool = False) -> Path:
+    """A file to write, checked before any work: a name, in an existing folder that can be
+    written, not a folder itself; with ``image`` a format matplotlib writes."""
+    if not str(path).strip():
+        raise ValueError(f"{option} needs a file name")
+    target = Path(path)
+    if target.is_dir():
+        raise ValueError(f"{option} {path} is a folder, not a file")
+    folder = target.parent
+    if not folder.is_dir():
+        raise ValueError(f"{option} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {path}: cannot write in folder {folder}")
+    if image:
+        from matplotlib.backend_bases import FigureCanvasBase
+        formats = FigureCanvasBase.get_supported_filetypes()
+        if target.suffix[1:].lower() not in formats:
+            raise ValueError(f"{option} {path}: the file name must end in an image format "
+                             f"({', '.join('.' + f for f in sorted(formats))})")
+    return target
+
+
+def output_folder(option: str, path: str) -> Path:
+    """A folder to write into (created by the command): a name, not an existing file."""
+    if not str(path).strip():
+        raise ValueError(f"{option} needs a folder name")
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise ValueError(f"{option} {path} is a file, not a folder")
+    return target
+
+
+def check_arguments(args) -> None:
+    """Validate every number and output path of a parsed command line before any work
+    (the library validates the rest: mountings, bases, model choices)."""
+    given = vars(args)
+    for name, (low, high, kind) in ARGUMENT_RANGES.items():
+        if given.get(name) is not None:
+            check_number(name, given[name], low, high, kind)
+    if given.get("u_min") is not None and given.get("u_max") is not None \
+            and not args.u_min < args.u_max:
+        raise ValueError(f"--u-min must be below --u-max, got {args.u_min:g} and {args.u_max:g}")
+    if given.get("to") is not None:
+        low, high = CONTINUATION_RANGES[given.get("parameter", "u_star")]
+        check_number("to", args.to, low, high)
+    for name in OUTPUT_FILES:
+        value = given.get(name)
+        if value is None:
+            continue
+        if args.command == "paper":
+            output_folder("--" + name, value)
+        else:
+            output_file("--" + name, value, image=name == "plot")
+    if given.get("dask") is not None and not str(args.dask).strip():
+        raise ValueError("--dask needs a scheduler address, e.g. tcp://host:8786")
 
 
 def add_json(parser) -> None:
@@ -16,7 +122,7 @@ def add_json(parser) -> None:
 
 def add_case_arguments(parser, *, many_u: bool = False, u_default: float | None = 7.0,
                        mounting_default: str = "plunge") -> None:
-    """--u-star, --mounting, --chi, --r (validated by the library, not here)."""
+    """--u-star, --mounting, --chi, --r (ranges: :func:`check_arguments`)."""
     if many_u:
         parser.add_argument("--u-star", type=float, nargs="+", default=[u_default],
                             metavar="U", help="reduced velocity U* (one or more)")

@@ -3,7 +3,9 @@
 Every module in :mod:`harvester_sim.cli.commands` defines ``register(subparsers)``,
 adding its sub-commands with ``set_defaults(func=...)``; this module discovers them, so
 a new command is one new file. Commands import heavy dependencies inside ``func``, which
-keeps ``harvester-sim --help`` fast.
+keeps ``harvester-sim --help`` fast. Every number and output path is checked
+(:func:`.common.check_arguments`) before a command starts; bad input is one line on
+stderr and exit status 2, a missing optional package or a failing disk one line and 1.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import sys
 
 from .. import __version__
 from . import commands
+from .common import check_arguments
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,10 +45,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     args.extra = extra
     try:
+        check_arguments(args)
         return int(args.func(args) or 0)
     except ValueError as exc:
         print(f"harvester-sim {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ImportError as exc:        # an optional package this command needs
+        print(f"harvester-sim {args.command}: error: needs the Python package "
+              f"{(exc.name or str(exc)).split('.')[0]}, which is not installed", file=sys.stderr)
+        return 1
+    except OSError as exc:            # the disk, after the paths were checked
+        print(f"harvester-sim {args.command}: error: {exc.strerror or exc}"
+              f"{f': {exc.filename}' if exc.filename else ''}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"harvester-sim {args.command}: interrupted", file=sys.stderr)
         return 130

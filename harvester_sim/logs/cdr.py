@@ -1,10 +1,13 @@
-"""Exact CDR length of an rclpy message.
+"""The exact CDR bytes of an rclpy message: its length, with zero alignment padding.
 
-``rclpy.serialization.serialize_message`` (rmw_fastrtps) returns a buffer as long as
-its size *estimate*, i.e. the CDR data followed by up to several unused bytes. Readers
-that check the length (``rosbags``) reject such records, so the logger cuts the buffer to
-the length computed here: XCDR1 (classic CDR) alignment, each primitive aligned to its
-size (at most 8) relative to the end of the 4-byte encapsulation header.
+``rclpy.serialization.serialize_message`` (rmw_fastrtps) returns a buffer as long as its
+size *estimate* (the CDR data followed by up to several unused bytes), and it skips the
+alignment gaps without writing them, so they hold whatever the buffer held before (seen:
+fragments of other strings). Readers that check the length (``rosbags``) reject such
+records, and a log should not carry stale memory, so the logger cuts the buffer to the
+length computed here and zeroes every alignment gap: the bytes are then those of an
+independent CDR writer. Layout: XCDR1 (classic CDR), each primitive aligned to its size
+(at most 8) relative to the end of the 4-byte encapsulation header.
 """
 from __future__ import annotations
 
@@ -16,10 +19,15 @@ _PRIMITIVE_SIZE = {"boolean": 1, "octet": 1, "char": 1, "uint8": 1, "int8": 1,
                    "int64": 8, "uint64": 8, "double": 8}
 _SEQUENCE = re.compile(r"^sequence<([^,>]+)(?:,\s*\d+)?>$")
 _ARRAY = re.compile(r"^(.+)\[(\d+)\]$")
+HEADER = 4
+"""Bytes of the encapsulation header (representation id and options)."""
 
 
-def _align(offset: int, size: int) -> int:
-    return (offset + size - 1) // size * size
+def _align(offset: int, size: int, gaps: list) -> int:
+    aligned = (offset + size - 1) // size * size
+    if aligned != offset:
+        gaps.append((offset, aligned))
+    return aligned
 
 
 @lru_cache(maxsize=None)
@@ -27,48 +35,63 @@ def _fields(cls) -> tuple:
     return tuple(cls.get_fields_and_field_types().items())
 
 
-def _element(offset: int, kind: str, value) -> int:
+def _element(offset: int, kind: str, value, gaps: list) -> int:
     size = _PRIMITIVE_SIZE.get(kind)
     if size is not None:
-        return _align(offset, size) + size
+        return _align(offset, size, gaps) + size
     if kind.startswith("string"):
-        return _align(offset, 4) + 4 + len(value.encode("utf-8")) + 1
+        return _align(offset, 4, gaps) + 4 + len(value.encode("utf-8")) + 1
     if kind.startswith("wstring"):
-        return _align(offset, 4) + 4 + 4 * len(value)
-    return _message(offset, value)
+        return _align(offset, 4, gaps) + 4 + 4 * len(value)
+    return _message(offset, value, gaps)
 
 
-def _elements(offset: int, kind: str, values) -> int:
+def _elements(offset: int, kind: str, values, gaps: list) -> int:
     size = _PRIMITIVE_SIZE.get(kind)
     if size is not None:                      # contiguous primitives: one alignment
-        return _align(offset, size) + size * len(values) if len(values) else offset
+        return _align(offset, size, gaps) + size * len(values) if len(values) else offset
     for v in values:
-        offset = _element(offset, kind, v)
+        offset = _element(offset, kind, v, gaps)
     return offset
 
 
-def _message(offset: int, msg) -> int:
+def _message(offset: int, msg, gaps: list) -> int:
     for name, kind in _fields(type(msg)):
         value = getattr(msg, name)
         m = _SEQUENCE.match(kind)
         if m:
-            offset = _elements(_align(offset, 4) + 4, m.group(1), value)
+            offset = _elements(_align(offset, 4, gaps) + 4, m.group(1), value, gaps)
             continue
         m = _ARRAY.match(kind)
         if m:
-            offset = _elements(offset, m.group(1), value)
+            offset = _elements(offset, m.group(1), value, gaps)
             continue
-        offset = _element(offset, kind, value)
+        offset = _element(offset, kind, value, gaps)
     return offset
+
+
+def layout(msg) -> tuple[int, list[tuple[int, int]]]:
+    """(length in bytes with the header, [(start, end) of each alignment gap]) of the
+    CDR form of ``msg``; offsets count from the start of the buffer."""
+    gaps: list = []
+    end = _message(0, msg, gaps)
+    return HEADER + end, [(HEADER + a, HEADER + b) for a, b in gaps]
 
 
 def cdr_length(msg) -> int:
     """Length in bytes (encapsulation header included) of the CDR form of ``msg``."""
-    return 4 + _message(0, msg)
+    return layout(msg)[0]
 
 
 def serialize(msg) -> bytes:
-    """``serialize_message(msg)`` cut to its exact CDR length."""
+    """``serialize_message(msg)`` cut to its exact CDR length, alignment gaps zeroed."""
     from rclpy.serialization import serialize_message
     data = serialize_message(msg)
-    return data[:cdr_length(msg)]
+    length, gaps = layout(msg)
+    if len(data) < length:
+        raise ValueError(f"{type(msg).__name__}: rclpy wrote {len(data)} bytes, the CDR "
+                         f"layout needs {length}")
+    out = bytearray(data[:length])
+    for start, end in gaps:
+        out[start:end] = bytes(end - start)
+    return bytes(out)

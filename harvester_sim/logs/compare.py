@@ -86,6 +86,10 @@ def _states(log, topic):
         raise ValueError(f"{log.path}: topic {topic} has no messages")
     names = list(rows[0][1].name)
     width = 15 if "v" in names else 14
+    short = sum(len(m.position) < width for _, m in rows)
+    if short:
+        raise ValueError(f"{log.path}: {short} of {len(rows)} messages on {topic} hold fewer "
+                         f"than the {width} positions of a full state")
     t = np.array([_stamp_ns(m.header.stamp) for _, m in rows], dtype=np.int64)
     x = np.array([m.position[:width] for _, m in rows], dtype=float)
     tau = (np.array([m.effort[0] for _, m in rows], dtype=float)

@@ -1,20 +1,27 @@
-"""Reading a run log back (issue 6): every message, its channel and the run config.
+"""Reading a run log back: every message, its channel and the run config.
 
 Reads sequentially, so a file cut short by kill -9 or power loss is read up to its last
-complete chunk (``Log.truncated`` says where it ended); a complete file ends with its
-footer (``Log.complete``). Decoding uses the ``ros2msg`` schemas stored in the file
+complete chunk (``Log.truncated`` says where it ended). A file is ``complete`` only when
+it ends exactly with its footer and closing magic, its summary passes its CRC and the
+summary's statistics agree with the messages read; anything else is reported in
+``truncated``. A bag folder (``metadata.yaml`` and/or ``<name>_0.mcap``) stands for its
+one MCAP file. Decoding uses the ``ros2msg`` schemas stored in the file
 (``mcap_ros2``), so the offline tools work without a ROS installation.
 """
 from __future__ import annotations
 
 import json
 import os
+import re
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .writer import METADATA_NAME
+from .writer import BAG_METADATA_FILE, METADATA_NAME, SUFFIX
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+_FOOTER_TAIL = 4 + len(MCAP_MAGIC)    # summary_crc and the closing magic, after the CRC'd bytes
+_BAG_FILE = re.compile(r".+_(\d+)\.mcap$")   # rosbag2's storage file names in a bag folder
 
 
 @dataclass
@@ -83,38 +90,100 @@ class Log:
         chosen = [m for m in self.messages if wanted is None or m[0] in wanted]
         return sorted(chosen, key=lambda m: m[1])
 
-    def decode(self, topic: str) -> list:
-        """``[(log_time_ns, message)]`` of ``topic``, decoded with the stored schema."""
-        from mcap_ros2._dynamic import generate_dynamic
+    def decoder(self, topic: str):
+        """The function decoding a CDR payload of ``topic`` with the stored schema."""
+        from mcap_ros2.decoder import DecoderFactory
 
         channel = self.topic_channels().get(topic)
         if channel is None:
             raise ValueError(f"{self.path}: no topic {topic}")
         schema = self.schemas.get(channel.schema_id)
-        if schema is None or schema.encoding != "ros2msg" or channel.message_encoding != "cdr":
+        decode = None
+        if schema is not None:
+            try:
+                decode = DecoderFactory().decoder_for(channel.message_encoding, schema)
+            except Exception as exc:  # noqa: BLE001 -- a schema mcap_ros2 cannot parse
+                raise ValueError(f"{self.path}: the {schema.name} schema of {topic} does not "
+                                 f"parse: {exc}") from None
+        if decode is None:
             raise ValueError(f"{self.path}: topic {topic} is not ros2msg/cdr")
-        decoder = generate_dynamic(schema.name, schema.data.decode())[schema.name]
+        return decode
+
+    def decode(self, topic: str) -> list:
+        """``[(log_time_ns, message)]`` of ``topic``, decoded with the stored schema."""
+        decode = self.decoder(topic)
         out = []
         for m in self.select([topic]):
             try:
-                out.append((m[1], decoder(m[3])))
-            except Exception as exc:  # a message the stored schema does not describe
-                raise ValueError(f"{self.path}: cannot decode a {schema.name} message on "
-                                 f"{topic}: {exc}") from None
+                out.append((m[1], decode(m[3])))
+            except Exception as exc:  # noqa: BLE001 -- a message the schema does not describe
+                raise ValueError(f"{self.path}: cannot decode a {self.type_of(topic)} message "
+                                 f"on {topic}: {exc}") from None
         return out
 
 
-def read_log(path, topics=None) -> Log:
-    """Read every readable record of the MCAP file ``path``, keeping the messages of
-    ``topics`` (None = all; the others are only counted).
+def resolve(path) -> Path:
+    """The MCAP file ``path`` names: itself, or the one storage file of a bag folder
+    (from its metadata.yaml, else its ``<name>_<n>.mcap`` file). ValueError (one line)."""
+    path = Path(path)
+    if not path.is_dir():
+        return path
+    names = []
+    meta = path / BAG_METADATA_FILE
+    if meta.is_file():
+        import yaml
+        try:
+            info = yaml.safe_load(meta.read_text(encoding="utf-8"))
+            names = list(info["rosbag2_bagfile_information"]["relative_file_paths"])
+        except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError) as exc:
+            raise ValueError(f"{meta}: not a rosbag2 metadata file ({exc})") from None
+    if not names:
+        names = sorted((p.name for p in path.iterdir() if _BAG_FILE.match(p.name)),
+                       key=lambda n: int(_BAG_FILE.match(n).group(1)))
+    if not names:
+        raise ValueError(f"{path} is a folder without an MCAP log (<name>_0{SUFFIX})")
+    if len(names) > 1:
+        raise ValueError(f"{path} holds a bag split into {len(names)} files; name one of "
+                         f"them ({', '.join(names)})")
+    return path / Path(names[0]).name
 
-    Raises ValueError (one line) if the file is missing or not MCAP. A truncated file is
-    not an error: its readable part is returned with ``truncated`` set.
+
+def _summary_problem(stream, footer, size: int, log: Log, statistics) -> str | None:
+    """Why the summary of a file that ends with footer and magic does not check out."""
+    footer_start = size - len(MCAP_MAGIC) - (1 + 8 + 8 + 8 + 4)
+    if footer.summary_crc:
+        start = footer.summary_start or footer_start
+        stream.seek(start)
+        crc = zlib.crc32(stream.read(size - _FOOTER_TAIL - start))
+        if crc != footer.summary_crc:
+            return "fails its CRC"
+    if statistics is None:
+        return None if not footer.summary_start else "has no statistics record"
+    read = sum(n for n, _, _ in log.counts.values())
+    if statistics.message_count != read:
+        return f"counts {statistics.message_count} messages, the data hold {read}"
+    counted = {cid: n for cid, (n, _, _) in log.counts.items()}
+    if {c: n for c, n in statistics.channel_message_counts.items() if n} != counted:
+        return "its message counts per channel differ from the data"
+    span = log.time_range()
+    if span and (statistics.message_start_time, statistics.message_end_time) != span:
+        return "its time range differs from the data"
+    return None
+
+
+def read_log(path, topics=None) -> Log:
+    """Read every readable record of the MCAP file (or bag folder) ``path``, keeping
+    the messages of ``topics`` (None = all; the others are only counted).
+
+    Raises ValueError (one line) if the file is missing, not MCAP, or not readable as
+    MCAP (no valid header record). A truncated or damaged file is not an error: its
+    readable part is returned with ``truncated`` saying where and why it ends.
     """
-    from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+    from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
+                              Schema, Statistics)
     from mcap.stream_reader import StreamReader, breakup_chunk
 
-    path = Path(path)
+    path = resolve(path)
     try:
         size = os.path.getsize(path)
         stream = open(path, "rb")
@@ -129,10 +198,19 @@ def read_log(path, topics=None) -> Log:
         good = len(MCAP_MAGIC)
         wanted = None if topics is None else set(topics)
         keep = None if topics is None else set()
+        state = {"header": False, "summary": False, "footer": None, "statistics": None}
 
         def take(record):
             if isinstance(record, Header):
                 log.profile, log.library = record.profile, record.library
+                state["header"] = True
+            elif isinstance(record, DataEnd):
+                state["summary"] = True             # what follows is the summary
+            elif state["summary"]:
+                if isinstance(record, Statistics):
+                    state["statistics"] = record
+                elif isinstance(record, Footer):
+                    state["footer"] = record
             elif isinstance(record, Schema):
                 log.schemas[record.id] = record
             elif isinstance(record, Channel):
@@ -148,23 +226,43 @@ def read_log(path, topics=None) -> Log:
             elif isinstance(record, Metadata):
                 log.metadata[record.name] = dict(record.metadata)
 
+        ended = None
         try:
             for record in reader.records:
+                if not state["header"] and not isinstance(record, Header):
+                    raise ValueError("the first record is not a header")
                 if isinstance(record, Chunk):
                     inner = breakup_chunk(record, validate_crc=True)   # whole chunk or none
                     for r in inner:
                         take(r)
+                elif isinstance(record, Footer) and not state["summary"]:
+                    state["summary"] = True          # a file without data end or summary
+                    take(record)
                 else:
                     take(record)
                 good = stream.tell()
-                if isinstance(record, Footer):
-                    log.complete = True
         except Exception as exc:  # noqa: BLE001 -- any damage ends the readable part
-            if not log.complete:
-                log.truncated = (f"ended at byte {good} of {size} "
-                                 f"({type(exc).__name__ or 'damaged record'})")
-        if not log.complete and log.truncated is None:
-            log.truncated = f"ended at byte {good} of {size} (no footer)"
+            if not state["header"]:
+                raise ValueError(f"{path} is not a readable MCAP file (no valid header: "
+                                 f"{type(exc).__name__})") from None
+            what = ("closing magic incomplete" if state["footer"] is not None
+                    else type(exc).__name__ or "damaged record")
+            ended = f"ended at byte {good} of {size} ({what})"
+        if ended is None and not state["header"]:
+            raise ValueError(f"{path} is not a readable MCAP file (no header record)")
+        if ended is None:
+            end = stream.tell()
+            if state["footer"] is None:
+                ended = f"ended at byte {good} of {size} (no footer)"
+            elif end != size:
+                ended = f"ended at byte {end} of {size} ({size - end} bytes after the end)"
+            else:
+                problem = _summary_problem(stream, state["footer"], size, log,
+                                           state["statistics"])
+                if problem:
+                    ended = f"summary at byte {state['footer'].summary_start} of {size} {problem}"
+        log.complete = ended is None
+        log.truncated = ended
     if log.profile not in ("ros2", "") and not log.counts:
         raise ValueError(f"{path}: MCAP profile {log.profile!r} is not ros2")
     return log

@@ -1,4 +1,4 @@
-"""Replaying a run log onto ROS 2 topics, without rosbag2 (issue 9).
+"""Replaying a run log onto ROS 2 topics, without rosbag2.
 
 Every logged message is republished from its serialized CDR bytes (no decoding) on its
 topic (optionally remapped), with the QoS it was offered with (``offered_qos_profiles``),
@@ -12,7 +12,9 @@ would drop it for good. Topics not acknowledged within ``ACK_TIMEOUT`` are repor
 log's simulated time, so subscribers with ``use_sim_time`` see the run's own time. A
 truncated log plays up to its last complete chunk. A topic whose logged definition differs
 from the local one (another message version) is not played: the bytes would not mean the
-same thing.
+same thing; nor is a payload that does not deserialise as its type to exactly its own
+length (``Plan.invalid`` counts them per topic). Remaps may merge topics of one type, never
+put two types on one topic.
 """
 from __future__ import annotations
 
@@ -46,43 +48,103 @@ def _local_class(type_name: str):
 @dataclass
 class Plan:
     """What will be played: messages ``(publisher key, log_time_ns, data)`` and, per
-    output topic, its type, QoS YAML and count; ``skipped`` {topic: reason}."""
+    output topic, its type, QoS YAML and count; ``skipped`` {topic: reason}, ``invalid``
+    {topic: payloads left out because they do not deserialise as its type}."""
 
     messages: list
     topics: dict
     skipped: dict = field(default_factory=dict)
     start_ns: int = 0
     end_ns: int = 0
+    invalid: dict = field(default_factory=dict)
+
+
+RATE_MAX = 1e4               # playback speed factor
+CLOCK_MAX = 1e4              # /clock frequency [Hz]
+WAIT_MAX = 3600.0            # seconds to wait for subscribers
+
+
+def _number(name: str, value, low: float, high: float, *, low_open: bool = False) -> float:
+    """``value`` as a finite float in [low, high] (or (low, high]); ValueError (one line)."""
+    x = float(value)
+    inside = (low < x if low_open else low <= x) and x <= high
+    if not (math.isfinite(x) and inside):
+        bound = (f"in {'(' if low_open else '['}{low:g}, {high:g}]" if math.isfinite(high)
+                 else f"{'>' if low_open else '>='} {low:g}")
+        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+    return x
+
+
+def topic_name(name: str, what: str) -> str:
+    """``name`` made absolute and checked as a ROS 2 topic name; ValueError (one line)."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    full = name if name.startswith("/") else "/" + name
+    try:
+        validate_full_topic_name(full)
+    except InvalidTopicNameException as exc:
+        reason = str(exc).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+        raise ValueError(f"{what} {name!r} is not a valid topic name: {reason}") from None
+    return full
 
 
 def parse_remaps(remaps) -> dict:
+    """``["old:=new", ...]`` -> {"/old": "/new"}, both checked as topic names."""
     out = {}
     for item in remaps or ():
         old, sep, new = item.partition(":=")
         if not sep or not old or not new:
             raise ValueError(f"--remap takes old:=new, got {item!r}")
-        out[old if old.startswith("/") else "/" + old] = new if new.startswith("/") else "/" + new
+        out[topic_name(old, "--remap")] = topic_name(new, "--remap")
     return out
+
+
+def _payload_check(type_name: str):
+    """check(data) -> True when ``data`` deserialises as ``type_name`` to exactly its
+    own length (CDR data may be padded to a multiple of 4 by DDS)."""
+    from rclpy.serialization import deserialize_message
+
+    from .cdr import cdr_length
+
+    cls = _local_class(type_name)
+
+    def check(data: bytes) -> bool:
+        try:
+            n = cdr_length(deserialize_message(data, cls))
+        except Exception:  # noqa: BLE001 -- rmw's own deserialisation error
+            return False
+        return len(data) in (n, (n + 3) // 4 * 4)
+    return check
 
 
 def plan(log: Log, *, start: float = 0.0, duration: float | None = None, topics=None,
          remap: dict | None = None, exclude=()) -> Plan:
-    """Select the messages to play; ValueError (one line) when nothing can be played."""
-    if start < 0 or (duration is not None and duration <= 0):
-        raise ValueError("--start must be >= 0 and --duration > 0")
+    """Select the messages to play; ValueError (one line) when nothing can be played or
+    an option contradicts the log."""
+    _number("--start", start, 0.0, math.inf)
+    if duration is not None:
+        _number("--duration", duration, 0.0, math.inf, low_open=True)
     if not log.messages:
         raise ValueError(f"{log.path}: no readable message"
                          + (f" ({log.truncated})" if log.truncated else ""))
     channels = log.topic_channels()
     names = [t for t in channels if t not in exclude]
     if topics:
+        for pattern in topics:
+            if not any(c in pattern for c in "*?["):
+                topic_name(pattern, "--topics")
         chosen = [t for t in names if any(t == p or fnmatch.fnmatchcase(t, p) for p in topics)]
         if not chosen:
             raise ValueError(f"no logged topic matches {' '.join(topics)} "
                              f"(the log has {', '.join(sorted(channels))})")
         names = chosen
     remap = remap or {}
-    out_topics, skipped, by_channel = {}, {}, {}
+    unknown = sorted(set(remap) - set(channels))
+    if unknown:
+        raise ValueError(f"--remap {unknown[0]}: not a logged topic "
+                         f"(the log has {', '.join(sorted(channels))})")
+    out_topics, skipped, by_channel, checks = {}, {}, {}, {}
     for topic in names:
         channel = channels[topic]
         schema = log.schemas.get(channel.schema_id)
@@ -99,33 +161,48 @@ def plan(log: Log, *, start: float = 0.0, duration: float | None = None, topics=
             skipped[topic] = f"logged {schema.name} differs from the installed definition"
             continue
         name = remap.get(topic, topic)
-        out_topics[name] = {"type": schema.name,
-                            "qos": channel.metadata.get("offered_qos_profiles", ""),
-                            "count": 0, "from": topic}
+        if name in out_topics and out_topics[name]["type"] != schema.name:
+            raise ValueError(f"--remap would publish {out_topics[name]['type']} "
+                             f"({out_topics[name]['from']}) and {schema.name} ({topic}) "
+                             f"on one topic {name}")
+        out_topics.setdefault(name, {"type": schema.name,
+                                     "qos": channel.metadata.get("offered_qos_profiles", ""),
+                                     "count": 0, "from": topic})
         by_channel[channel.id] = name
+        checks[channel.id] = _payload_check(schema.name)
     if not out_topics:
         reasons = "; ".join(f"{t}: {r}" for t, r in skipped.items())
         raise ValueError(f"{log.path}: nothing can be played ({reasons})")
     first = log.time_range()[0]
     lo = first + round(start * 1e9)
     hi = None if duration is None else lo + round(duration * 1e9)
-    messages = []
+    messages, invalid = [], {}
     for channel_id, t, _, data in log.select():
         name = by_channel.get(channel_id)
-        if name is not None and t >= lo and (hi is None or t < hi):
-            messages.append((name, t, data))
-            out_topics[name]["count"] += 1
+        if name is None or t < lo or (hi is not None and t >= hi):
+            continue
+        if not checks[channel_id](data):
+            topic = log.channels[channel_id].topic
+            invalid[topic] = invalid.get(topic, 0) + 1
+            continue
+        messages.append((name, t, data))
+        out_topics[name]["count"] += 1
     if not messages:
-        raise ValueError(f"{log.path}: no message of the selected topics between "
-                         f"{start:g} s and {'the end' if hi is None else f'{start + duration:g} s'}")
-    return Plan(messages, out_topics, skipped, messages[0][1], messages[-1][1])
+        bad = "".join(f"; {n} messages on {t} do not deserialise as "
+                      f"{log.type_of(t)}" for t, n in invalid.items())
+        raise ValueError(f"{log.path}: no playable message of the selected topics between "
+                         f"{start:g} s and {'the end' if hi is None else f'{start + duration:g} s'}"
+                         + bad)
+    return Plan(messages, out_topics, skipped, messages[0][1], messages[-1][1], invalid)
 
 
-def check_options(rate: float, clock: float | None) -> None:
-    if not rate >= 0:
-        raise ValueError(f"--rate must be >= 0, got {rate:g}")
-    if clock is not None and not clock > 0:
-        raise ValueError(f"--clock frequency must be > 0, got {clock:g}")
+def check_options(rate: float, clock: float | None, wait: float = 0.0) -> None:
+    """``rate`` in [0, RATE_MAX], ``clock`` in (0, CLOCK_MAX] Hz, ``wait`` in
+    [0, WAIT_MAX] s; ValueError (one line)."""
+    _number("--rate", rate, 0.0, RATE_MAX)
+    if clock is not None:
+        _number("--clock frequency", clock, 0.0, CLOCK_MAX, low_open=True)
+    _number("--wait", wait, 0.0, WAIT_MAX)
 
 
 def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None = None,
@@ -144,7 +221,7 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
 
     from .ros2_profile import qos_from_yaml
 
-    check_options(rate, clock)
+    check_options(rate, clock, wait)
     context = rclpy.Context()
     rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     stats = {"published": 0, "loops": 0, "interrupted": False, "wall_s": 0.0,

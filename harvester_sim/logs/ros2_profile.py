@@ -1,16 +1,19 @@
-"""What makes an MCAP file a ROS 2 bag: message definitions and offered-QoS YAML.
-
-Both are written exactly as rosbag2 (Jazzy) writes them, so that ``ros2 bag play``,
+"""What makes an MCAP file a ROS 2 bag: message definitions, offered-QoS YAML and the
+bag metadata, each written exactly as rosbag2 (Jazzy) writes it, so that ``ros2 bag``,
 Foxglove, PlotJuggler and ``rosbags`` open our logs:
 
 * the ``ros2msg`` schema of a type is its ``.msg`` text followed, for every dependency
   not seen before (depth first, in sorted order), by a newline, a line of 80 ``=``, a line
   ``MSG: pkg/Type`` and that type's text (rosbag2_cpp LocalMessageDefinitionSource);
 * the ``offered_qos_profiles`` channel metadata is a YAML list of profiles with policies
-  spelled as strings (rosbag2 QoS YAML version 9) and durations as ``{sec, nsec}``;
-* ``topic_type_hash`` is the type's RIHS01 hash (from the installed type description), and
-  a ``rosbag2`` metadata record names the ROS distribution (``ROS_DISTRO``), which tells a
-  rosbag2 reader which QoS YAML version to expect.
+  spelled as strings and durations as ``{sec, nsec}`` (rosbag2's QoS YAML of bag version
+  9; its reader tells this form from the integer policies of older bags by the type of
+  ``history``, whatever the ROS distribution);
+* ``topic_type_hash`` is the type's RIHS01 hash (from the installed type description);
+* the ``rosbag2`` metadata record holds ``serialized_metadata``, the bag's BagMetadata
+  YAML (version 9, every key; what ``MCAPStorage::update_metadata`` writes and
+  ``MCAPStorage::read_metadata`` parses), and ``ROS_DISTRO``; the same BagMetadata under
+  ``rosbag2_bagfile_information`` is a bag folder's ``metadata.yaml``.
 """
 from __future__ import annotations
 
@@ -182,3 +185,48 @@ def qos_from_yaml(text: str):
                       liveliness_lease_duration=duration("liveliness_lease_duration"),
                       avoid_ros_namespace_conventions=bool(
                           p.get("avoid_ros_namespace_conventions", False)))
+
+
+BAG_VERSION = 9
+"""BagMetadata version of rosbag2 Jazzy."""
+STORAGE_IDENTIFIER = "mcap"
+
+
+def bag_metadata(relative_file: str, topics=(), start_ns: int | None = None,
+                 end_ns: int | None = None) -> dict:
+    """rosbag2's BagMetadata (version 9) of the MCAP file ``relative_file`` (its name only).
+
+    ``topics``: ``(name, type, qos, type_hash, message_count)`` per topic, ``qos`` one
+    offered profile as :func:`qos_profile_dict`; ``start_ns``/``end_ns`` the first and last
+    log time (None: no message). ``files`` stays empty, as ``ros2 bag reindex`` writes it:
+    ``relative_file_paths`` names the storage file. Chunk compression inside the MCAP file
+    is not rosbag2 compression, so ``compression_format``/``compression_mode`` are empty.
+    """
+    topics = list(topics)
+    empty = start_ns is None
+    return {
+        "version": BAG_VERSION,
+        "storage_identifier": STORAGE_IDENTIFIER,
+        "duration": {"nanoseconds": 0 if empty else int(end_ns - start_ns)},
+        "starting_time": {"nanoseconds_since_epoch": 0 if empty else int(start_ns)},
+        "message_count": sum(int(t[4]) for t in topics),
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": name, "type": kind, "serialization_format": "cdr",
+                                "offered_qos_profiles": [qos],
+                                "type_description_hash": type_hash},
+             "message_count": int(count)}
+            for name, kind, qos, type_hash, count in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [relative_file],
+        "files": [],
+        "custom_data": {},
+        "ros_distro": ROS_DISTRO,
+    }
+
+
+def metadata_yaml(metadata: dict, *, bag_file: bool = False) -> str:
+    """BagMetadata as YAML: the ``serialized_metadata`` text, or with ``bag_file`` a bag
+    folder's ``metadata.yaml`` (under ``rosbag2_bagfile_information``)."""
+    body = {"rosbag2_bagfile_information": metadata} if bag_file else metadata
+    return yaml.safe_dump(body, sort_keys=False, default_flow_style=False)

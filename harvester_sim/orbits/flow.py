@@ -1,7 +1,8 @@
 """The flow of x' = A x + g s(p x) and its variational equations, for shooting.
 
 A classical fourth-order Runge-Kutta march with ``steps`` equal steps over [0, t] (a
-compiled kernel, numba). With ``variational=True`` the monodromy-type matrix
+compiled kernel when numba is installed; otherwise, or with ``backend="numpy"``, the same
+stages as numpy matrix products, slower and equal to rounding). With ``variational=True`` the monodromy-type matrix
 Phi = dx(t)/dx0 is marched with the same stages, using the analytic Jacobian
 A + g diag(s'(p x)) p of the polynomial springs (Eq. (fom) or (reduced)): Phi is then
 the exact derivative of the discrete map, so Newton on the shooting residual converges
@@ -14,9 +15,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..march.kernel import HAVE_NUMBA, check_backend
 from ..model.system import PolynomialSystem
+
+if HAVE_NUMBA:
+    from numba import njit
+else:                       # the compiled path is then never taken (check_backend)
+    def njit(**_):
+        return lambda fn: fn
 
 STEP = 0.05
 """Default RK4 step in tau."""
@@ -112,6 +119,36 @@ def _rk4(a, g, p, coeffs, powers, x0, t, steps, variational, record):
     return x, phi, samples
 
 
+def _rk4_numpy(a, g, p, coeffs, powers, x0, t, steps, variational, record):
+    """:func:`_rk4` with the stages as matrix products (the fallback without numba)."""
+    h = t / steps
+
+    def stage(x, phi):
+        y = p @ x
+        s = (coeffs * y[:, None] ** powers).sum(axis=1)
+        dx = a @ x + g @ s
+        if not variational:
+            return dx, None
+        ds = (powers * coeffs * y[:, None] ** (powers - 1)).sum(axis=1)
+        return dx, a @ phi + g @ (ds[:, None] * (p @ phi))
+
+    x = x0.copy()
+    phi = np.eye(x.size) if variational else None
+    samples = np.empty((steps + 1 if record else 1, x.size))
+    samples[0] = x
+    for step in range(steps):
+        k1, q1 = stage(x, phi)
+        k2, q2 = stage(x + 0.5 * h * k1, phi + 0.5 * h * q1 if variational else None)
+        k3, q3 = stage(x + 0.5 * h * k2, phi + 0.5 * h * q2 if variational else None)
+        k4, q4 = stage(x + h * k3, phi + h * q3 if variational else None)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if variational:
+            phi = phi + (h / 6.0) * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+        if record:
+            samples[step + 1] = x
+    return x, phi, samples
+
+
 def _arrays(system: PolynomialSystem):
     return (np.ascontiguousarray(system.a), np.ascontiguousarray(system.g),
             np.ascontiguousarray(system.p), np.ascontiguousarray(system.coeffs),
@@ -119,12 +156,13 @@ def _arrays(system: PolynomialSystem):
 
 
 def flow(system: PolynomialSystem, x0, t: float, *, steps: int | None = None,
-         variational: bool = False, record: bool = False):
+         variational: bool = False, record: bool = False, backend: str | None = None):
     """March ``x0`` over ``t`` time units with RK4.
 
     Returns ``(x_t, phi, samples)``: ``phi`` = dx_t/dx0 (n, n) when ``variational`` (else
     None), ``samples`` (steps + 1, n) the states at the step points when ``record`` (else
-    None). ``steps`` defaults to :func:`steps_for` (t).
+    None). ``steps`` defaults to :func:`steps_for` (t). ``backend``: None (numba when
+    installed), "numba" or "numpy".
     """
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (system.n,):
@@ -134,6 +172,7 @@ def flow(system: PolynomialSystem, x0, t: float, *, steps: int | None = None,
     steps = steps_for(t) if steps is None else int(steps)
     if steps < 1:
         raise ValueError("steps must be >= 1")
-    x, phi, samples = _rk4(*_arrays(system), np.ascontiguousarray(x0), float(t), steps,
-                           bool(variational), bool(record))
+    march = _rk4 if check_backend(backend) == "numba" else _rk4_numpy
+    x, phi, samples = march(*_arrays(system), np.ascontiguousarray(x0), float(t), steps,
+                            bool(variational), bool(record))
     return x, (phi if variational else None), (samples if record else None)

@@ -18,7 +18,6 @@ import time
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -32,6 +31,7 @@ from . import messages
 from .live import LiveMarch
 from .pacing import Pacer
 from .parameters import PARAMETERS, check, defaults, descriptor
+from .startup import STARTUP_ERRORS, init, one_line
 
 TICK = 0.01                 # wall seconds between marches
 FAST_BUDGET = 0.01          # wall seconds of stepping per tick when unpaced (more starves services)
@@ -324,9 +324,9 @@ def main(args: list[str] | None = None) -> int:
     # invalidates the context at once, which can land in the middle of a tick's publishing.
     stop = threading.Event()
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:            # malformed --ros-args: rcl's reason, in one line
-        print(f"sim: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        init(args, signal_handler_options=SignalHandlerOptions.NO)
+    except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
+        print(f"sim: error: {exc}", file=sys.stderr)
         return 2
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
@@ -337,8 +337,8 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)     # the 10 ms timer wakes it far sooner
-    except ValueError as exc:
-        print(f"sim: error: {exc}", file=sys.stderr)
+    except STARTUP_ERRORS as exc:     # a bad configuration, the log path included
+        print(f"sim: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except ExternalShutdownException:
         pass

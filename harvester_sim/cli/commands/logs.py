@@ -116,12 +116,20 @@ def run_info(args) -> int:
 
 def run_replay(args) -> int:
     from ...logs.replay import CLOCK_TOPIC, check_options, parse_remaps, plan, play
-    check_options(args.rate, args.clock)
+    check_options(args.rate, args.clock, args.wait)
+    remap = parse_remaps(args.remap)
     log = _read(args.log)
     p = plan(log, start=args.start, duration=args.duration, topics=args.topics,
-             remap=parse_remaps(args.remap), exclude=(CLOCK_TOPIC,) if args.clock else ())
+             remap=remap, exclude=(CLOCK_TOPIC,) if args.clock else ())
+    clock_type = p.topics.get(CLOCK_TOPIC, {}).get("type", "rosgraph_msgs/msg/Clock")
+    if args.clock and clock_type != "rosgraph_msgs/msg/Clock":
+        raise ValueError(f"--remap would publish {clock_type} on {CLOCK_TOPIC}, where --clock "
+                         "publishes rosgraph_msgs/msg/Clock")
     for topic, reason in p.skipped.items():
         print(f"harvester-sim replay: not playing {topic}: {reason}", file=sys.stderr)
+    for topic, count in p.invalid.items():
+        print(f"harvester-sim replay: not playing {count} messages on {topic} that do not "
+              f"deserialise as {log.type_of(topic)}", file=sys.stderr)
     span = (p.end_ns - p.start_ns) * 1e-9
     print(f"harvester-sim replay: {len(p.messages)} messages on {len(p.topics)} topics, "
           f"{span:.3f} s of simulated time at rate {args.rate:g}"

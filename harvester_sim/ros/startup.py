@@ -1,0 +1,42 @@
+"""Start-up of an rclpy process with its errors as one line each.
+
+rcl reports a bad ``--ros-args`` twice: its own ``[ERROR] [rcl]`` log line, then the
+exception that rclpy raises with C source locations appended. :func:`init` keeps rcl's
+logger quiet while it parses the arguments and turns the exception into one
+ValueError; :data:`STARTUP_ERRORS` are the exceptions a bad configuration raises while a
+node is created (parameter overrides of the wrong type, invalid names), each one line.
+"""
+from __future__ import annotations
+
+import re
+
+from rclpy.exceptions import NameValidationException, ParameterException
+
+STARTUP_ERRORS = (ValueError, ParameterException, NameValidationException)
+# C source locations ("..., at /project/src/rcl/arguments.c:352") and rcl's empty reason
+_NOISE = re.compile(r",? at \S+\.c:\d+|\.? Error: error not set")
+
+
+def one_line(exc: BaseException) -> str:
+    """The first line of an rcl/rclpy error, without C source locations."""
+    lines = str(exc).strip().splitlines() or [type(exc).__name__]
+    return _NOISE.sub("", lines[0]).removeprefix("failed to initialize rcl: ")
+
+
+def init(args=None, **kwargs) -> None:
+    """``rclpy.init(args, **kwargs)``; a bad argument raises ValueError (one line) and
+    rcl logs nothing itself."""
+    import rclpy
+    from rclpy.logging import LoggingSeverity, get_logger_effective_level, set_logger_level
+
+    quiet = get_logger_effective_level("rcl") < LoggingSeverity.FATAL
+    if quiet:
+        set_logger_level("rcl", LoggingSeverity.FATAL)
+    try:
+        rclpy.init(args=args, **kwargs)
+    except RuntimeError as exc:       # rclpy's RCLError: malformed --ros-args, params file
+        raise ValueError(one_line(exc)) from None
+    finally:
+        # back to inheriting, unless the arguments set rcl's level (--log-level rcl:=...)
+        if quiet and get_logger_effective_level("rcl") == LoggingSeverity.FATAL:
+            set_logger_level("rcl", LoggingSeverity.UNSET)
