@@ -9,7 +9,11 @@
   <maintainer email="maintainers@harvester-sim.invalid">harvester_sim maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every key below resolves with rosdep (ROS packages of Jazzy, rosdep/python.yaml).
+       mcap itself has no rosdep key: mcap-ros2-support (a pip key) depends on it.
+       numba is optional in the code (numpy fallbacks), declared for the speed. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
@@ -21,8 +25,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -18,9 +18,12 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
-    install_requires=["numpy", "scipy", "mcap", "mcap-ros2-support", "pyyaml", "matplotlib"],
-    extras_require={"fast": ["numba"], "dask": ["dask[distributed]"],
-                    "test": ["pytest", "rosbags"]},
+    # ROS 2 (rclpy, the message packages) comes from ROS or from requirements.txt's
+    # pinned Jazzy wheels, not from here; numba is optional (numpy fallbacks), [fast]
+    install_requires=["numpy>=1.24", "scipy>=1.10", "mcap>=1.1", "mcap-ros2-support>=0.5",
+                      "pyyaml>=6", "matplotlib>=3.7"],
+    extras_require={"fast": ["numba>=0.59"], "dask": ["dask[distributed]>=2024.1"],
+                    "test": ["pytest>=7", "hypothesis>=6.100", "rosbags>=0.9"]},
     zip_safe=True,
     entry_points={
         "console_scripts": [

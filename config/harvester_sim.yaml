@@ -18,4 +18,4 @@
     sample_rate: 50.0           # samples per simulated second
     divergence_bound: 100.0     # stop the march beyond this |state|
     start_paused: false
-    # log_path: runs/my_run.mcap   # default runs/harvester_sim-<UTC>.mcap; "" disables
+    # log_path: runs/my_run      # a bag folder (default runs/harvester_sim-<UTC>) or x.mcap; "" disables

@@ -1,4 +1,4 @@
-"""Replaying run logs onto ROS topics over real DDS between processes (issue 9)."""
+"""Replaying run logs onto ROS topics over real DDS between processes."""
 from __future__ import annotations
 
 import json
@@ -10,10 +10,7 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rclpy")
-pytest.importorskip("mcap")
-
-from _runlog import write_run_log  # noqa: E402
+from _runlog import write_run_log
 
 pytestmark = pytest.mark.ros
 
@@ -237,6 +234,38 @@ def test_plan_selects_by_time_topic_and_remap(small_log):
     assert part.topics["/rom_v"]["count"] == part.topics["/nfom/voltage"]["count"] > 50
     with pytest.raises(ValueError, match="old:=new"):
         parse_remaps(["/a=/b"])
+    merged = plan(log, topics=["/n*/voltage"],          # one type on one topic: merged
+                  remap=parse_remaps(["/nrom/voltage:=/v", "/nfom/voltage:=/v"]))
+    assert set(merged.topics) == {"/v"}
+    assert merged.topics["/v"]["count"] == info["counts"]["/nfom/voltage"] * 2
+    with pytest.raises(ValueError, match="on one topic /v"):
+        plan(log, remap=parse_remaps(["/nrom/voltage:=/v", "/nfom/state:=/v"]))
+
+
+def test_payloads_that_do_not_deserialise_are_left_out_and_counted(small_log, tmp_path):
+    """Each logged payload must deserialise as its type to exactly its own length (or
+    that length padded to 4 bytes, as DDS may pad); the others are not played."""
+    from harvester_sim.logs import McapLogger, read_log
+    from harvester_sim.logs.replay import plan
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+    from harvester_sim.logs.cdr import serialize
+    path = tmp_path / "mixed.mcap"
+    js = JointState(name=["a"], position=[1.0])
+    exact = serialize(js)
+    with McapLogger(path, {}) as log:
+        log.add_channel("/voltage", "std_msgs/msg/Float64")
+        log.add_channel("/state", "sensor_msgs/msg/JointState")
+        log.write_serialized("/voltage", serialize(Float64(data=1.0)), 0)
+        log.write_serialized("/voltage", b"\x00\x01", 1)                       # too short
+        log.write_serialized("/voltage", serialize(Float64(data=2.0)) + b"\0", 2)  # one too long
+        log.write_serialized("/state", exact, 3)
+        log.write_serialized("/state", exact + bytes(-len(exact) % 4), 4)       # DDS padding
+        log.write_serialized("/state", serialize_message(js)[:len(exact) - 1], 5)
+    p = plan(read_log(path))
+    assert p.invalid == {"/voltage": 2, "/state": 1}
+    assert [t for _, t, _ in p.messages] == [0, 3, 4]
 
 
 def test_replay_bad_input(small_log, ros_env, tmp_path):
@@ -247,13 +276,19 @@ def test_replay_bad_input(small_log, ros_env, tmp_path):
         assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
         assert message in done.stderr
     # a log whose JointState definition is another version than the installed one
-    from harvester_sim.logs import McapLogger
+    from mcap.writer import Writer
+    from harvester_sim.logs.ros2_profile import message_definition
     other = tmp_path / "other_version.mcap"
-    with McapLogger(other, {}) as log:
-        log.add_channel("/state", "sensor_msgs/msg/JointState")
-        log.write_serialized("/state", b"\x00\x01\x00\x00", 0)
-    data = other.read_bytes().replace(b"float64[] effort", b"float32[] effort")
-    other.write_bytes(data)
+    with open(other, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="ros2")
+        text = message_definition("sensor_msgs/msg/JointState").replace(
+            "float64[] effort", "float32[] effort")
+        schema = writer.register_schema("sensor_msgs/msg/JointState", "ros2msg", text.encode())
+        channel = writer.register_channel("/state", "cdr", schema)
+        writer.add_message(channel, log_time=0, data=b"\x00\x01\x00\x00" + bytes(20),
+                           publish_time=0)
+        writer.finish()
     done = _replay(ros_env, other)
     assert done.returncode == 2 and "differs from the installed definition" in done.stderr
 

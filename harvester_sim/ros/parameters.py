@@ -57,8 +57,9 @@ class Spec:
 
 
 def default_log_path() -> str:
-    """runs/harvester_sim-<UTC time stamp>.mcap, relative to the working directory."""
-    return time.strftime("runs/harvester_sim-%Y%m%dT%H%M%SZ.mcap", time.gmtime())
+    """runs/harvester_sim-<UTC time stamp>, a rosbag2 bag folder relative to the working
+    directory (its file is harvester_sim-<UTC time stamp>_0.mcap)."""
+    return time.strftime("runs/harvester_sim-%Y%m%dT%H%M%SZ", time.gmtime())
 
 
 PARAMETERS: tuple[Spec, ...] = (
@@ -91,8 +92,9 @@ PARAMETERS: tuple[Spec, ...] = (
          "this magnitude or is not finite; ~/reset recovers", 1e-6, 1e6),
     Spec("start_paused", False, "start with the march paused (resume with ~/pause false)",
          read_only=True),
-    Spec("log_path", "", "MCAP log of the run (default runs/harvester_sim-<UTC>.mcap); empty "
-         "disables logging; read-only so nobody can redirect the node's writes",
+    Spec("log_path", "", "MCAP log of the run: a bag folder (default runs/harvester_sim-<UTC>, "
+         "rosbag2's layout) or a file ending in .mcap; empty disables logging; read-only so "
+         "nobody can redirect the node's writes",
          read_only=True),
 )
 BY_NAME = {spec.name: spec for spec in PARAMETERS}

@@ -1,0 +1,211 @@
+"""Bad input, every sub-command: one line on stderr, exit status 2, no traceback, no output.
+
+One table of cases by category: numbers out of their physical range (U*, r, chi, U*_ref),
+not finite or absurd (step counts, tolerances, orders), output paths that cannot be
+written (missing folders, folders, unknown image formats, empty names), logs that are
+not readable MCAP or do not hold what a command needs, replay options (topic names,
+remaps, rates, times) and the node's start-up configuration (log path, types, rcl
+arguments, parameter files). The CLI runs in this process (its ``main``), the node as
+the installed ``sim``.
+"""
+from __future__ import annotations
+
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harvester_sim.cli.main import main
+
+from _runlog import write_run_log
+
+TOO_BIG, TOO_SMALL = "1e308", "1e-300"
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """Logs and paths the cases refer to, by name."""
+    from harvester_sim.logs import McapLogger
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    base = tmp_path_factory.mktemp("bad")
+    good = base / "good.mcap"
+    write_run_log(good, [(7.0, 400)], record_every=10, omega_alpha=10.0)
+    empty_states = base / "empty_states.mcap"
+    with McapLogger(empty_states, {"model": "both"}) as log:
+        for model in ("nfom", "nrom"):
+            for i in range(20):
+                log.write(f"/{model}/state", JointState(), i * 1000)
+    garbage = base / "garbage_payload.mcap"
+    with McapLogger(garbage, {}) as log:
+        log.add_channel("/voltage", "std_msgs/msg/Float64")
+        log.write_serialized("/voltage", b"\x00\x01", 0)               # 2 bytes, not a Float64
+        log.write_serialized("/voltage", b"\x00\x01\x00\x00" + bytes(9), 1)   # one byte long
+    voltage = base / "voltage.mcap"
+    with McapLogger(voltage, {}) as log:
+        log.write("/voltage", Float64(data=1.0), 0)
+    noise = base / "noise.mcap"
+    rng = random.Random(1)
+    noise.write_bytes(good.read_bytes()[:8] + bytes(rng.randrange(256) for _ in range(3000)))
+    text = base / "text.mcap"
+    text.write_text("hello")
+    split = base / "split"
+    split.mkdir()
+    for i in range(2):
+        (split / f"split_{i}.mcap").write_bytes(good.read_bytes())
+    (base / "nolog").mkdir()
+    (base / "afile").write_text("")
+    bad_yaml = base / "bad.yaml"
+    bad_yaml.write_text("harvester_sim:\n  ros__parameters:\n    u_star: [\n")
+    return {"good": good, "empty_states": empty_states, "garbage": garbage,
+            "voltage": voltage, "noise": noise, "text": text, "split": split,
+            "nolog": base / "nolog", "afile": base / "afile", "dir": base,
+            "missing": base / "missing.mcap", "bad_yaml": bad_yaml,
+            "nowhere": base / "no" / "such" / "out.png"}
+
+
+# (arguments, a word of the message); {name} is a path from ``files``
+CLI_CASES = [
+    # numbers outside the model's range, not finite, absurd
+    ("modes --u-star 1e308", "--u-star"), ("modes --u-star 1e-300", "--u-star"),
+    ("modes --u-star 0", "--u-star"), ("modes --u-star -2", "--u-star"),
+    ("modes --u-star nan", "--u-star"), ("modes --u-star inf", "--u-star"),
+    ("modes --u-star abc", "invalid float"), ("modes --r 0", "--r"),
+    (f"modes --r {TOO_BIG}", "--r"), (f"modes --r {TOO_SMALL}", "--r"),
+    ("modes --chi -1", "--chi"), ("modes --chi inf", "--chi"),
+    ("modes --mounting wing", "mounting"),
+    ("branch --u-star 6 inf", "--u-star"), (f"branch --u-star {TOO_BIG}", "--u-star"),
+    ("branch --u-from nan", "--u-from"),
+    ("flutter --u-max inf", "--u-max"), ("flutter --u-min -inf", "--u-min"),
+    ("flutter --u-min 8 --u-max 6", "below --u-max"), ("flutter --mounting wing", "mounting"),
+    ("lco --dt 5", "--dt"), ("lco --dt 0", "--dt"), ("lco --dt nan", "--dt"),
+    ("lco --block-steps 0", "--block-steps"), ("lco --block-steps 1000000000", "--block-steps"),
+    ("lco --block-steps inf", "invalid int"), ("lco --max-blocks 0", "--max-blocks"),
+    ("lco --tol 0", "--tol"), ("lco --floor nan", "--floor"),
+    (f"lco --u-star {TOO_BIG}", "--u-star"), ("lco --r 0.0001", "--r"),
+    ("lco --model nrom --u-ref inf", "--u-ref"), ("lco --compare", "--compare"),
+    (f"lco --method shooting --u-star {TOO_BIG}", "--u-star"),
+    ("power-map --chi 0.2 inf", "--chi"), ("power-map --r 0", "--r"),
+    ("power-map --workers 0", "--workers"), ("power-map --u-star 25", "--u-star"),
+    (f"rom-table --u-star {TOO_BIG}", "--u-star"), ("rom-table --u-ref nan", "--u-ref"),
+    ("basis-table --basis bogus", "bogus"), ("basis-table --u-ref 0", "--u-ref"),
+    ("rom-linear --u-star inf", "--u-star"), ("coupling-table --order 99", "--order"),
+    ("coupling-table --order -1", "--order"), (f"rom-voltage --u-ref {TOO_BIG}", "--u-ref"),
+    ("branch-lco --to nan", "--to"), ("branch-lco --to inf", "--to"),
+    (f"branch-lco --to {TOO_BIG}", "--to"), ("branch-lco --parameter r --to 0", "--to"),
+    ("branch-lco --parameter chi --to -1", "--to"), ("branch-lco --max-step 0", "--max-step"),
+    ("branch-lco --to 6.0", "below the Hopf point"),
+    # output paths, checked before the work
+    ("power-map --plot {nowhere}", "does not exist"), ("power-map --plot {dir}", "folder"),
+    ("power-map --plot {dir}/map.txt", "image format"), ("power-map --plot ''", "file name"),
+    ("power-map --out {dir}", "folder"), ("power-map --out {nowhere}", "does not exist"),
+    ("branch-lco --plot {dir}", "folder"), ("branch-lco --plot {nowhere}", "does not exist"),
+    ("compare {good} --plot {dir}", "folder"), ("compare {good} --plot {nowhere}", "does not exist"),
+    ("paper --out ''", "folder name"), ("paper --out {afile}", "is a file"),
+    ("paper --out {dir} --dask ''", "--dask"),
+    # logs that are not readable, or hold the wrong thing
+    ("info {missing}", "cannot read"), ("info {text}", "is not an MCAP file"),
+    ("info {noise}", "not a readable MCAP file"), ("info {nolog}", "without an MCAP log"),
+    ("info {split}", "split into 2 files"), ("compare {missing}", "cannot read"),
+    ("compare {noise}", "not a readable MCAP file"),
+    ("compare {empty_states}", "positions of a full state"),
+    ("compare {voltage}", "no /state"),
+    ("replay {missing}", "cannot read"), ("replay {noise}", "not a readable MCAP file"),
+    # replay options
+    ("replay {good} --rate inf", "--rate"), ("replay {good} --rate -1", "--rate"),
+    ("replay {good} --rate nan", "--rate"), ("replay {good} --clock inf", "--clock"),
+    ("replay {good} --clock 0", "--clock"), ("replay {good} --wait nan", "--wait"),
+    ("replay {good} --wait inf", "--wait"), ("replay {good} --start inf", "--start"),
+    ("replay {good} --start -1", "--start"), ("replay {good} --duration inf", "--duration"),
+    ("replay {good} --duration 0", "--duration"), ("replay {good} --start 1e6", "no playable"),
+    ("replay {good} --topics '/nfom/volt age'", "not a valid topic name"),
+    ("replay {good} --topics /nothing", "no logged topic matches"),
+    ("replay {good} --remap '/nfom/voltage:=/bad name'", "not a valid topic name"),
+    ("replay {good} --remap /nfom/voltage:=/1v", "not a valid topic name"),
+    ("replay {good} --remap /nfom/voltage=/v", "old:=new"),
+    ("replay {good} --remap /nothing:=/v", "not a logged topic"),
+    ("replay {good} --remap /nfom/voltage:=/x --remap /nfom/state:=/x", "on one topic /x"),
+    ("replay {good} --clock --remap /nfom/voltage:=/clock", "on /clock"),
+    ("replay {garbage}", "2 messages on /voltage do not deserialise"),
+    ("nosuchcommand", "invalid choice"),
+]
+
+
+def _argv(case: str, files: dict) -> list[str]:
+    import shlex
+    return shlex.split(case.format(**{k: str(v) for k, v in files.items()}))
+
+
+@pytest.mark.parametrize("case, word", CLI_CASES, ids=[c for c, _ in CLI_CASES])
+def test_cli_bad_input_is_one_line_and_exit_2(case, word, files, capsys):
+    argv = _argv(case, files)
+    try:                                       # --json too, where the command has it
+        code = main(argv + ([] if argv[0] in ("replay", "nosuchcommand") else ["--json"]))
+    except SystemExit as exc:                  # argparse's own errors exit from parse_args
+        code = exc.code
+    out, err = capsys.readouterr()
+    assert code == 2, err
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1, err
+    assert word in err and "Traceback" not in err, err
+    assert not any(Path(files["dir"]).glob("**/map.txt"))
+
+
+def test_the_real_process_prints_no_traceback(files):
+    """The same through the installed console script (what an interpreter prints for an
+    uncaught exception is on stderr too)."""
+    script = Path(sys.prefix) / "bin" / "harvester-sim"
+    for case in ("modes --u-star 1e308", "branch-lco --to nan", "info {noise}"):
+        out = subprocess.run([str(script), *_argv(case, files)], capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+        assert out.stdout == "" and "Traceback" not in out.stderr
+
+
+# (ros arguments, a word of the message)
+NODE_CASES = [
+    (["-p", "log_path:=/nonexistent/dir/x.mcap"], "folder /nonexistent does not exist"),
+    (["-p", "log_path:={dir}"], "exists already"),
+    (["-p", "log_path:={good}"], "exists already"),
+    (["-p", "log_path:={afile}/x.mcap"], "is not a folder"),
+    (["-p", "u_star:=1e308"], "u_star"), (["-p", "u_star:=7"], "double"),
+    (["-p", "r:=0.0"], "r"), (["-p", "mounting:=wing"], "mounting"),
+    (["-p", "use_sim_time:=maybe"], "use_sim_time"),
+    (["-p", "log_path:="], "parameter override rule"),
+    (["-r", "__ns:=/1bad"], "remap rule"), (["--log-level", "bogus"], "log level"),
+    (["--params-file", "{missing}"], "params file"),
+    (["--params-file", "{bad_yaml}"], "params file"),
+]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("extra, word", NODE_CASES, ids=[" ".join(c) for c, _ in NODE_CASES])
+def test_node_bad_configuration_is_one_line_and_exit_2(extra, word, files, ros_env, tmp_path):
+    sim = Path(sys.prefix) / "bin" / "sim"
+    args = [a.format(**{k: str(v) for k, v in files.items()}) for a in extra]
+    if not any(a.startswith("log_path") for a in args):
+        args = ["-p", "log_path:=''", *args]
+    out = subprocess.run([str(sim), "--ros-args", *args], env=ros_env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = (out.stdout + out.stderr).strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sim: error: "), lines
+    assert word in lines[0] and "Traceback" not in out.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.ros
+def test_node_without_the_mcap_package_says_so_in_one_line(ros_env, tmp_path):
+    """The colcon route without mcap: the default log cannot be written; one line, exit 2,
+    no folder created; an empty log_path runs without it."""
+    code = ("import sys; sys.modules['mcap'] = None; sys.modules['mcap.writer'] = None\n"
+            "from harvester_sim.ros.node import main; sys.exit(main(sys.argv))")
+    out = subprocess.run([sys.executable, "-c", code], env=ros_env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = (out.stdout + out.stderr).strip().splitlines()
+    assert len(lines) == 1 and "needs the Python package mcap" in lines[0], lines
+    assert "pip install mcap" in lines[0] and not (tmp_path / "runs").exists()
