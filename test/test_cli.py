@@ -1,4 +1,4 @@
-"""The command line's JSON contract and its error behaviour, run as a command (issue 2)."""
+"""The command line's JSON contract and its error behaviour, run as a command."""
 import json
 import subprocess
 import sys

@@ -1,4 +1,4 @@
-"""Run logs (issues 6 and 9): the MCAP writer of the node, reading logs back, the offline
+"""Run logs: the MCAP writer of the node, reading logs back, the offline
 NROM-versus-NFOM comparison and the replay onto ROS topics. Imports mcap (and rclpy for
 writing and replay) only where used."""
 from .reader import Log, read_log

@@ -1,4 +1,4 @@
-"""compare, info, replay: the run logs of the sim node (issues 6 and 9)."""
+"""compare, info, replay: the run logs of the sim node (a bag folder or an MCAP file)."""
 from __future__ import annotations
 
 import sys
