@@ -21,6 +21,7 @@ _SEQUENCE = re.compile(r"^sequence<([^,>]+)(?:,\s*\d+)?>$")
 _ARRAY = re.compile(r"^(.+)\[(\d+)\]$")
 HEADER = 4
 """Bytes of the encapsulation header (representation id and options)."""
+_ZEROS = bytes(8)                     # an alignment gap is at most 7 bytes
 
 
 def _align(offset: int, size: int, gaps: list) -> int:
@@ -31,12 +32,24 @@ def _align(offset: int, size: int, gaps: list) -> int:
 
 
 @lru_cache(maxsize=None)
-def _fields(cls) -> tuple:
-    return tuple(cls.get_fields_and_field_types().items())
+def _plan(cls) -> tuple:
+    """Per field of ``cls``: (name, how, element kind, primitive size or None), with how
+    "sequence", "array" or "one"; parsed once per message class."""
+    out = []
+    for name, kind in cls.get_fields_and_field_types().items():
+        how = "one"
+        m = _SEQUENCE.match(kind)
+        if m:
+            how, kind = "sequence", m.group(1)
+        else:
+            m = _ARRAY.match(kind)
+            if m:
+                how, kind = "array", m.group(1)
+        out.append((name, how, kind, _PRIMITIVE_SIZE.get(kind)))
+    return tuple(out)
 
 
-def _element(offset: int, kind: str, value, gaps: list) -> int:
-    size = _PRIMITIVE_SIZE.get(kind)
+def _element(offset: int, kind: str, size, value, gaps: list) -> int:
     if size is not None:
         return _align(offset, size, gaps) + size
     if kind.startswith("string"):
@@ -46,27 +59,20 @@ def _element(offset: int, kind: str, value, gaps: list) -> int:
     return _message(offset, value, gaps)
 
 
-def _elements(offset: int, kind: str, values, gaps: list) -> int:
-    size = _PRIMITIVE_SIZE.get(kind)
-    if size is not None:                      # contiguous primitives: one alignment
-        return _align(offset, size, gaps) + size * len(values) if len(values) else offset
-    for v in values:
-        offset = _element(offset, kind, v, gaps)
-    return offset
-
-
 def _message(offset: int, msg, gaps: list) -> int:
-    for name, kind in _fields(type(msg)):
+    for name, how, kind, size in _plan(type(msg)):
         value = getattr(msg, name)
-        m = _SEQUENCE.match(kind)
-        if m:
-            offset = _elements(_align(offset, 4, gaps) + 4, m.group(1), value, gaps)
+        if how == "one":
+            offset = _element(offset, kind, size, value, gaps)
             continue
-        m = _ARRAY.match(kind)
-        if m:
-            offset = _elements(offset, m.group(1), value, gaps)
+        if how == "sequence":
+            offset = _align(offset, 4, gaps) + 4
+        if size is not None:                  # contiguous primitives: one alignment
+            if len(value):
+                offset = _align(offset, size, gaps) + size * len(value)
             continue
-        offset = _element(offset, kind, value, gaps)
+        for v in value:
+            offset = _element(offset, kind, None, v, gaps)
     return offset
 
 
@@ -93,5 +99,5 @@ def serialize(msg) -> bytes:
                          f"layout needs {length}")
     out = bytearray(data[:length])
     for start, end in gaps:
-        out[start:end] = bytes(end - start)
+        out[start:end] = _ZEROS[:end - start]
     return bytes(out)
