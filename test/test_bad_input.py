@@ -99,7 +99,7 @@ CLI_CASES = [
     ("branch-lco --parameter chi --to -1", "--to"), ("branch-lco --max-step 0", "--max-step"),
     ("branch-lco --to 6.0", "below the Hopf point"),
     # output paths, checked before the work
-    ("power-map --plot {nowhere}", "does not exist"), ("power-map --plot {dir}", "folder"),
+    ("power-map --plot {nowhere}", "does not exist"), ("power-map --plot {dir}", "is a folder"),
     ("power-map --plot {dir}/map.txt", "image format"), ("power-map --plot ''", "file name"),
     ("power-map --out {dir}", "folder"), ("power-map --out {nowhere}", "does not exist"),
     ("branch-lco --plot {dir}", "folder"), ("branch-lco --plot {nowhere}", "does not exist"),

@@ -102,7 +102,7 @@ def test_cli_power_map(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--r", "-1"], "r must be > 0"), (["--mounting", "none"], "needs a harvester"),
+    (["--r", "-1"], "--r must be"), (["--mounting", "none"], "needs a harvester"),
     (["--dask", "nonsense"], "tcp://host:port"), (["--workers", "0"], "workers"),
     (["--out", "/nonexistent/dir/map.csv", "--chi", "1", "--r", "1"], "cannot write"),
 ])

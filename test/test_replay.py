@@ -105,8 +105,8 @@ def _replay_to_listener(env, tmp_path, topic, expect, *args, sim_time=False):
     final [wall s, clock ns, None])."""
     out = tmp_path / "got.json"
     sub = _start(SUBSCRIBER, [topic, expect, out, int(sim_time)], env, tmp_path, "listener")
-    try:
-        done = _replay(env, *args)
+    try:              # the listener is there: wait as long as discovery takes on a busy machine
+        done = _replay(env, *args, "--wait", 30)
         assert done.returncode == 0, done.stderr
         sub.wait(30)
     finally:
@@ -307,7 +307,7 @@ def test_compare_survives_a_round_trip_through_dds(ros_env, tmp_path):
     rec = _start(RECORDER, [recording, json.dumps(config), json.dumps(expect)], ros_env,
                  tmp_path, "recorder")
     try:
-        done = _replay(ros_env, original, "--rate", 0, "--topics", *expect)
+        done = _replay(ros_env, original, "--rate", 0, "--wait", 30, "--topics", *expect)
         assert done.returncode == 0, done.stderr
         counts = json.loads(rec.stdout.readline())
         rec.wait(30)

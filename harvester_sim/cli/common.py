@@ -65,18 +65,18 @@ def output_file(option: str, path: str, *, image: bool = False) -> Path:
         raise ValueError(f"{option} needs a file name")
     target = Path(path)
     if target.is_dir():
-        raise ValueError(f"{option} {path} is a folder, not a file")
+        raise ValueError(f"cannot write {option} {path}: it is a folder, not a file")
     folder = target.parent
     if not folder.is_dir():
-        raise ValueError(f"{option} {path}: folder {folder} does not exist")
+        raise ValueError(f"cannot write {option} {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"{option} {path}: cannot write in folder {folder}")
+        raise ValueError(f"cannot write {option} {path}: no permission in folder {folder}")
     if image:
         from matplotlib.backend_bases import FigureCanvasBase
         formats = FigureCanvasBase.get_supported_filetypes()
         if target.suffix[1:].lower() not in formats:
-            raise ValueError(f"{option} {path}: the file name must end in an image format "
-                             f"({', '.join('.' + f for f in sorted(formats))})")
+            raise ValueError(f"cannot write {option} {path}: the name must end in an image "
+                             f"format ({', '.join('.' + f for f in sorted(formats))})")
     return target
 
 
@@ -86,7 +86,7 @@ def output_folder(option: str, path: str) -> Path:
         raise ValueError(f"{option} needs a folder name")
     target = Path(path)
     if target.exists() and not target.is_dir():
-        raise ValueError(f"{option} {path} is a file, not a folder")
+        raise ValueError(f"cannot write {option} {path}: it is a file, not a folder")
     return target
 
 

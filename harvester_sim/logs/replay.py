@@ -211,8 +211,9 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
     """Publish the plan. ``clock``: /clock frequency in wall Hz (None: no clock);
     ``wait``: seconds to wait for every topic to have a subscriber before starting;
     ``progress(done, total)`` called a few times per second. Ctrl-C stops cleanly
-    (``interrupted`` in the returned statistics); ``unacknowledged`` lists the topics
-    whose reliable subscribers did not acknowledge every message within ACK_TIMEOUT."""
+    (``interrupted`` in the returned statistics); ``unmatched`` lists the topics without a
+    subscriber when playing started, ``unacknowledged`` those whose reliable subscribers
+    did not acknowledge every message within ACK_TIMEOUT."""
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import HistoryPolicy
@@ -225,7 +226,7 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
     context = rclpy.Context()
     rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     stats = {"published": 0, "loops": 0, "interrupted": False, "wall_s": 0.0,
-             "topics": {name: 0 for name in p.topics}, "unacknowledged": []}
+             "topics": {name: 0 for name in p.topics}, "unacknowledged": [], "unmatched": []}
     node = None
     try:
         node = rclpy.create_node(node_name, context=context)
@@ -240,7 +241,9 @@ def play(p: Plan, *, rate: float = 1.0, loop: bool = False, clock: float | None 
         while time.monotonic() < deadline and any(
                 pub.get_subscription_count() == 0 for pub in pubs.values()):
             time.sleep(0.02)
-        if any(pub.get_subscription_count() for pub in pubs.values()):
+        stats["unmatched"] = [name for name, pub in pubs.items()
+                              if pub.get_subscription_count() == 0]
+        if len(stats["unmatched"]) < len(pubs):
             # our side has matched; give the subscribers' side time to match us too,
             # or a reader may drop the first samples of an unknown writer
             time.sleep(min(wait, MATCH_SETTLE))

@@ -136,6 +136,9 @@ def run_replay(args) -> int:
           + (f", /clock at {args.clock:g} Hz" if args.clock else ""), file=sys.stderr)
     stats = play(p, rate=args.rate, loop=args.loop, clock=args.clock, wait=args.wait,
                  progress=Progress("replay"), args=args.extra or None)
+    if stats["unmatched"]:
+        print(f"harvester-sim replay: no subscriber on {', '.join(stats['unmatched'])} "
+              f"within --wait {args.wait:g} s; played anyway", file=sys.stderr)
     if log.truncated:
         last = p.end_ns * 1e-9
         print(f"harvester-sim replay: {args.log} is truncated: {log.truncated}; played up to "
