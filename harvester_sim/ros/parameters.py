@@ -57,9 +57,12 @@ class Spec:
 
 
 def default_log_path() -> str:
-    """runs/harvester_sim-<UTC time stamp>, a rosbag2 bag folder relative to the working
-    directory (its file is harvester_sim-<UTC time stamp>_0.mcap)."""
-    return time.strftime("runs/harvester_sim-%Y%m%dT%H%M%SZ", time.gmtime())
+    """runs/harvester_sim-<UTC time stamp to the millisecond>, a rosbag2 bag folder relative
+    to the working directory (its file is harvester_sim-<stamp>_0.mcap); two harvesters
+    started together get two folders."""
+    now = time.time()
+    stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime(now))
+    return f"runs/harvester_sim-{stamp}.{int(now * 1000) % 1000:03d}Z"
 
 
 PARAMETERS: tuple[Spec, ...] = (
