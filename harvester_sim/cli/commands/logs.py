@@ -1,4 +1,4 @@
-"""compare, info, replay: the run logs of the sim node (issues 6 and 9)."""
+"""compare, info, replay: the run logs of the sim node (a bag folder or an MCAP file)."""
 from __future__ import annotations
 
 import sys
@@ -116,18 +116,29 @@ def run_info(args) -> int:
 
 def run_replay(args) -> int:
     from ...logs.replay import CLOCK_TOPIC, check_options, parse_remaps, plan, play
-    check_options(args.rate, args.clock)
+    check_options(args.rate, args.clock, args.wait)
+    remap = parse_remaps(args.remap)
     log = _read(args.log)
     p = plan(log, start=args.start, duration=args.duration, topics=args.topics,
-             remap=parse_remaps(args.remap), exclude=(CLOCK_TOPIC,) if args.clock else ())
+             remap=remap, exclude=(CLOCK_TOPIC,) if args.clock else ())
+    clock_type = p.topics.get(CLOCK_TOPIC, {}).get("type", "rosgraph_msgs/msg/Clock")
+    if args.clock and clock_type != "rosgraph_msgs/msg/Clock":
+        raise ValueError(f"--remap would publish {clock_type} on {CLOCK_TOPIC}, where --clock "
+                         "publishes rosgraph_msgs/msg/Clock")
     for topic, reason in p.skipped.items():
         print(f"harvester-sim replay: not playing {topic}: {reason}", file=sys.stderr)
+    for topic, count in p.invalid.items():
+        print(f"harvester-sim replay: not playing {count} messages on {topic} that do not "
+              f"deserialise as {log.type_of(topic)}", file=sys.stderr)
     span = (p.end_ns - p.start_ns) * 1e-9
     print(f"harvester-sim replay: {len(p.messages)} messages on {len(p.topics)} topics, "
           f"{span:.3f} s of simulated time at rate {args.rate:g}"
           + (f", /clock at {args.clock:g} Hz" if args.clock else ""), file=sys.stderr)
     stats = play(p, rate=args.rate, loop=args.loop, clock=args.clock, wait=args.wait,
                  progress=Progress("replay"), args=args.extra or None)
+    if stats["unmatched"]:
+        print(f"harvester-sim replay: no subscriber on {', '.join(stats['unmatched'])} "
+              f"within --wait {args.wait:g} s; played anyway", file=sys.stderr)
     if log.truncated:
         last = p.end_ns * 1e-9
         print(f"harvester-sim replay: {args.log} is truncated: {log.truncated}; played up to "
