@@ -1,14 +1,16 @@
-"""Offline NROM-versus-NFOM comparison of run logs, in the layout of tab:romfom (issue 6).
+"""Offline NROM-versus-NFOM comparison of run logs, in the layout of tab:romfom.
 
 A log of a ``model: both`` run (topics ``/nfom/state`` and ``/nrom/state``), or two logs
 (an NFOM run and an NROM run, each on ``/state``), are split into segments of constant
 parameters: the initial configuration of the ``harvester_sim`` metadata record, then each
 accepted change on ``/parameter_events`` (stamped with simulated time). In each segment
-and model the settled limit cycle is found by the paper's 0.1 % criterion on successive
-cycles (per-cycle pitch peaks between upward zero crossings of v, or of alpha without a
-harvester); the measurement (:func:`harvester_sim.march.measure_cycle`) is taken on the
-settled tail, at most the last ``WINDOW_TAU`` (the paper's block of 20000 steps of 0.05),
-in tau (``/state`` effort[0]). Errors are 100 (NROM / NFOM - 1).
+and model the settled limit cycle is found by the package's one rule
+(:func:`harvester_sim.march.measure.settled_cycle`: the paper's 0.1 % on the per-cycle
+pitch and voltage peaks and cycle lengths of the last cycles, each refined by local
+interpolation, so that the verdict does not depend on the sample rate); the measurement
+(:func:`harvester_sim.march.measure_cycle`) is taken on the settled tail, at most the last
+``WINDOW_TAU`` (the paper's block of 20000 steps of 0.05), in tau (``/state`` effort[0]).
+Errors are 100 (NROM / NFOM - 1).
 """
 from __future__ import annotations
 
@@ -16,12 +18,10 @@ import math
 
 import numpy as np
 
+from ..march.cycles import SETTLE_CYCLES, SETTLE_TOL
+from ..march.measure import WINDOW_TAU
 from ..model.system import ALPHA, DELTA, V
 
-TOL = 1e-3              # the paper's 0.1 % criterion
-MIN_CYCLES = 3          # successive-cycle comparisons needed to call a segment settled
-WINDOW_TAU = 1000.0     # the paper's measurement block, 20000 steps x 0.05
-FLOOR = 1e-9            # rad: below this the response has decayed (MODEL.md 4)
 CASE_KEYS = ("u_star", "r", "chi", "mounting")
 ERROR_KEYS = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
               "mean_power": "mean_power", "period": "period"}
@@ -122,62 +122,23 @@ def _tau_of(states, segment) -> np.ndarray:
     return states["t_ns"] * 1e-9 * float(u) * float(omega_alpha)
 
 
-def settle(tau, x, *, mounting):
+def settle(tau, x, *, mounting, chi=0.2, r=1.0):
     """Status ("settled" | "period-two" | "decayed" | "unsettled") and the sample slice of
-    the settled window (None unless settled or period-two).
+    the measured window (None unless settled or period-two), by the package's one rule
+    (:func:`harvester_sim.march.measure.settled_cycle`): per-cycle features refined by
+    local interpolation, so the verdict does not depend on the sample rate."""
+    from ..march.measure import settled_cycle
 
-    Per-cycle pitch peaks between upward zero crossings of v (alpha without harvester);
-    settled when the last ``MIN_CYCLES`` successive peaks change by at most ``TOL``
-    (period-two: the same, cycle against the cycle before last). The window runs over the
-    whole cycles of the settled tail within the last ``WINDOW_TAU``.
-    """
-    alpha = np.abs(x[:, ALPHA])
-    if alpha.size == 0:
-        return "unsettled", None
-    if alpha[-max(1, alpha.size // 10):].max() < FLOOR:
-        return "decayed", None
-    ref = x[:, V] if (mounting != "none" and x.shape[1] > V) else x[:, ALPHA]
-    idx = np.flatnonzero((ref[:-1] < 0.0) & (ref[1:] >= 0.0)) + 1
-    if idx.size < MIN_CYCLES + 2:
-        return "unsettled", None
-    peaks = np.array([alpha[a:b].max() for a, b in zip(idx[:-1], idx[1:])])
-    for lag, status in ((1, "settled"), (2, "period-two")):
-        ok = np.abs(peaks[lag:] - peaks[:-lag]) <= TOL * peaks[:-lag]
-        if ok.size < MIN_CYCLES or not ok[-MIN_CYCLES:].all():
-            continue
-        run = ok.size if ok.all() else int(np.argmin(ok[::-1]))   # trailing run of passes
-        first = ok.size - run                                      # first settled cycle
-        recent = int(np.searchsorted(tau[idx], tau[idx[-1]] - WINDOW_TAU))
-        k0 = min(max(first, recent), idx.size - 1 - 2 * lag)
-        return status, slice(idx[k0] - 1, idx[-1] + 1)
-    falling = np.diff(peaks[-MIN_CYCLES - 1:]) < -TOL * peaks[-MIN_CYCLES - 1:-1]
-    return ("decayed" if falling.all() else "unsettled"), None
-
-
-def _time_mean_power(t, v, *, chi, r, mounting):
-    """Time average of chi v^2 / r (Eq. (power)) between the first and last upward zero
-    crossing of v, by the trapezoid rule, and its common-reference value.
-
-    The node samples at instants of simulated time, not every step, so the spacing of
-    logged samples in tau varies; a plain sample mean (the paper's, for the uniform steps
-    of a march) would weight parts of the cycle unevenly. On uniform samples the two
-    agree to the window-end term, O(1/samples)."""
-    from ..march.measure import upward_crossings
-    from ..model.nfom import power_reference_factor
-
-    c = upward_crossings(t, v)
-    inside = (t > c[0]) & (t < c[-1])
-    tt = np.concatenate(([c[0]], t[inside], [c[-1]]))
-    vv = np.concatenate(([0.0], v[inside], [0.0]))        # v = 0 at the crossings
-    p = chi * vv ** 2 / r
-    mean = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(tt)) / (c[-1] - c[0]))
-    return mean, mean * power_reference_factor(mounting)
+    found = settled_cycle(tau, x, chi=chi, r=r, mounting=mounting, window=WINDOW_TAU,
+                          count=SETTLE_CYCLES, tol=SETTLE_TOL)
+    status = {"growing": "unsettled", "decaying": "decayed"}.get(found["status"],
+                                                                 found["status"])
+    keep = status in ("settled", "period-two") and found["measure"] is not None
+    return status, (found["window"] if keep else None), (found["measure"] if keep else None)
 
 
 def measure_segment(states, segment) -> dict:
     """Status and measurement of one model in one segment."""
-    from ..march.measure import measure_cycle
-
     p = segment["params"]
     t = states["t_ns"]
     end = np.iinfo(np.int64).max if segment["end_ns"] is None else segment["end_ns"]
@@ -186,21 +147,11 @@ def measure_segment(states, segment) -> dict:
     tau = _tau_of(states, segment)[sel]
     mounting, chi, r = str(p.get("mounting", "plunge")), float(p.get("chi", 0.2)), \
         float(p.get("r", 1.0))
-    status, window = settle(tau, x, mounting=mounting)
-    out = {"status": status, "samples": int(x.shape[0]), "tau": tau, "x": x, "window": window,
-           "measure": None}
-    if window is not None:
-        m = measure_cycle(tau[window], x[window], chi=chi, r=r, mounting=mounting)
-        if m is None:
-            out["status"] = "unsettled"
-        else:
-            if m["mean_power"] is not None:
-                m["mean_power"], m["mean_power_ref"] = _time_mean_power(
-                    tau[window], x[window, V], chi=chi, r=r, mounting=mounting)
-            out["measure"] = m
-            if m.get("period_two"):
-                out["status"] = "period-two"
-    return out
+    status, window, measure = settle(tau, x, mounting=mounting, chi=chi, r=r)
+    if status == "settled" and measure["period_two"]:
+        status = "period-two"
+    return {"status": status, "samples": int(x.shape[0]), "tau": tau, "x": x, "window": window,
+            "measure": measure}
 
 
 def _error(rom, fom):

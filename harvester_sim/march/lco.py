@@ -164,7 +164,7 @@ def _measure_block(ops, systems, cases, start, status, block, block_steps, dt, g
         info = system.info
         mounting = info.get("mounting", "plunge" if system.full_dim == 15 else "none")
         m = measure_cycle(t, x_full, chi=info.get("chi", 0.0), r=info.get("r", 1.0),
-                          mounting=mounting, period_two_tol=period_two_tol)
+                          mounting=mounting, period_two_tol=period_two_tol, refine=False)
         res = LcoResult(status[j], growth[c], block, info=dict(info))
         if m is not None:
             if res.status == "converged" and m["period_two"]:

@@ -1,11 +1,25 @@
-"""The paper's limit-cycle measurement on a window of samples (Section 4, MODEL.md 4).
+"""Limit-cycle measurement on a window of samples (paper Section 4, MODEL.md 4).
 
-Between the first and the last upward zero crossing of the voltage (of the pitch when
-there is no harvester), crossing times linearly interpolated: amplitudes max |.|, period
-= window / whole cycles, omega0 = 2 pi / period, mean power = mean of chi v^2 / r over
-the samples in the window (Eq. (power)), and the common reference (x omega^2 plunge,
-x r_alpha^2 pitch, x r_delta^2 omega_delta^2 flap). A response whose per-cycle pitch
-peaks or cycle lengths split into two alternating levels is flagged period-two.
+The window runs between the first and the last upward zero crossing of the voltage (of
+the pitch when there is no harvester): period = window / whole cycles, omega0 =
+2 pi / period, amplitudes max |.|, mean power = mean of chi v^2 / r (Eq. (power)) and its
+common reference (x omega^2 plunge, x r_alpha^2 pitch, x r_delta^2 omega_delta^2 flap).
+
+Two ways to take them:
+
+* ``refine=False``, the paper's, for a march recorded at every Heun step: crossing times
+  linearly interpolated, amplitudes the largest sample, power the sample mean.
+* ``refine=True`` (the default), for a sampled series at any rate with >= ~16 samples a
+  cycle: crossings refined by local interpolation (:mod:`.cycles`); on a window that the
+  package's rule (:func:`.cycles.classify`) calls periodic (settled, or period-two), the
+  amplitudes are the extrema of a least-squares Fourier series of the window's period
+  (twice the cycle for period-two) with as many harmonics as the samples a period
+  resolve, otherwise the largest of the refined per-cycle extrema; the power is the
+  integral of chi v^2 / r between the crossings by local cubics (:func:`.cycles.integral`).
+
+A window whose per-cycle pitch or reference peaks, or cycle lengths, split into two
+alternating levels is flagged ``period_two`` (:func:`.cycles.alternates`, on the refined
+per-cycle features in both ways).
 """
 from __future__ import annotations
 
@@ -16,38 +30,51 @@ import numpy as np
 from ..model.nfom import power_reference_factor
 from ..model.parameters import Harvester, Section
 from ..model.system import ALPHA, DELTA, V, XI
+from .cycles import (SETTLE_CYCLES, SETTLE_TOL, alternates, classify, cycle_peaks, find_cycles, integral,
+                     upward_crossings)
 
-PERIOD_TWO_TOL = 1e-3
+PERIOD_TWO_TOL = SETTLE_TOL
 """Relative gap between the even and odd cycles above which a cycle is period-two."""
+MAX_HARMONICS = 24
+_AMPLITUDE_COLUMNS = (XI, ALPHA, DELTA, V)
 
 
-def upward_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Times where ``y`` crosses zero upwards (y[i] < 0 <= y[i+1]), linearly interpolated."""
-    i = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
-    return t[i] + (t[i + 1] - t[i]) * (-y[i]) / (y[i + 1] - y[i])
-
-
-def alternates(values: np.ndarray, tol: float = PERIOD_TWO_TOL) -> bool:
-    """True when ``values`` (per cycle) split into two interleaved levels: the even and odd
-    entries differ by more than ``tol`` (relative) and by more than their own spread."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 4:
-        return False
-    even, odd = values[0::2], values[1::2]
-    gap = abs(even.mean() - odd.mean())
-    spread = np.ptp(even) + np.ptp(odd)
-    return bool(gap > tol * abs(values.mean()) and gap > spread)
+def fourier_extrema(t: np.ndarray, x: np.ndarray, start: float, period: float,
+                    periods: int) -> np.ndarray:
+    """max |.| of each column of ``x`` from a least-squares Fourier series of ``period``
+    over the samples in [start, start + periods * period], with the harmonics that the
+    fewest samples a period can carry without aliasing (at most MAX_HARMONICS)."""
+    inside = (t >= start) & (t <= start + periods * period)
+    theta = 2.0 * np.pi * (t[inside] - start) / period
+    harmonics = int(min(MAX_HARMONICS, (inside.sum() / periods - 1) // 2))
+    k = np.arange(1, harmonics + 1)
+    design = np.hstack([np.ones((theta.size, 1)), np.cos(np.outer(theta, k)),
+                        np.sin(np.outer(theta, k))])
+    coef = np.linalg.lstsq(design, x[inside], rcond=None)[0]
+    grid = np.linspace(0.0, 2.0 * np.pi, 64 * max(harmonics, 1) + 1)[:-1]
+    basis = np.hstack([np.ones((grid.size, 1)), np.cos(np.outer(grid, k)),
+                       np.sin(np.outer(grid, k))])
+    values = basis @ coef
+    # refine the largest |value| on the grid by the parabola through it and its neighbours
+    out = np.empty(x.shape[1])
+    for j in range(x.shape[1]):
+        y = np.abs(values[:, j])
+        i = int(np.argmax(y))
+        y0, y1, y2 = y[i - 1], y[i], y[(i + 1) % y.size]
+        curv = y0 - 2 * y1 + y2
+        out[j] = y1 - 0.125 * (y2 - y0) ** 2 / curv if curv < 0 else y1
+    return out
 
 
 def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mounting: str,
-                  section: Section = Section(), period_two_tol: float = PERIOD_TWO_TOL
-                  ) -> dict | None:
+                  section: Section = Section(), period_two_tol: float = PERIOD_TWO_TOL,
+                  refine: bool = True) -> dict | None:
     """Measure the cycle in samples ``x_full`` (m, 15 or 14) at times ``t`` (m,).
 
     Returns a dict with alpha_deg, xi, delta_deg, v (amplitudes), period, omega,
     mean_power, mean_power_ref, crest_factor (of v, or of alpha without harvester),
     cycles, period_two (bool); v and the powers are None without harvester. Returns None
-    when the window holds less than one whole cycle.
+    when the window holds less than one whole cycle. ``refine``: see the module doc.
     """
     harvester = Harvester(mounting=mounting, chi=chi, r=r)  # validates the case
     t = np.asarray(t, dtype=float)
@@ -59,21 +86,25 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
     if t.size > 1 and not np.all(np.diff(t) > 0):
         raise ValueError("sample times must increase strictly")
     ref = x[:, V] if harvester.enabled else x[:, ALPHA]
-    crossings = upward_crossings(t, ref)
+    found = find_cycles(t, x[:, ALPHA], x[:, V] if harvester.enabled else None)
+    crossings = found.crossings if refine else upward_crossings(t, ref, refine=False)
     if crossings.size < 2:
         return None
     cycles = crossings.size - 1
     period = (crossings[-1] - crossings[0]) / cycles
+    period_two = any(alternates(v, period_two_tol) for _, v in found.features.values())
     # samples with crossings[0] <= t <= crossings[-1] (t increases: a slice, no copy)
     lo, hi = np.searchsorted(t, crossings[0], "left"), np.searchsorted(t, crossings[-1], "right")
-    tw, xw, ref_w = t[lo:hi], x[lo:hi], ref[lo:hi]
-    amp = np.maximum(xw.max(axis=0), -xw.min(axis=0))
-
-    # per-cycle (upper) pitch peaks and cycle lengths, for the period-two test
-    starts = np.searchsorted(tw, crossings[:-1])
-    peaks = np.maximum.reduceat(xw[:, ALPHA], starts)[:cycles]
-    period_two = alternates(peaks, period_two_tol) or alternates(np.diff(crossings),
-                                                                 period_two_tol)
+    xw, ref_w = x[lo:hi], ref[lo:hi]
+    if refine:
+        amp, peak_ref, mean_v2, mean_ref2 = _refined(t, x, ref, found, crossings, width,
+                                                     harvester.enabled, period_two_tol)
+        power = float(chi * mean_v2 / r) if harvester.enabled else None
+    else:
+        amp = np.maximum(xw.max(axis=0), -xw.min(axis=0))
+        peak_ref = float(np.max(np.abs(ref_w)))
+        mean_ref2 = float(np.mean(ref_w ** 2))
+        power = float(np.mean(chi * xw[:, V] ** 2 / r)) if harvester.enabled else None
     out = {
         "alpha_deg": math.degrees(amp[ALPHA]),
         "xi": float(amp[XI]),
@@ -83,12 +114,85 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
         "omega": 2.0 * math.pi / period,
         "mean_power": None,
         "mean_power_ref": None,
-        "crest_factor": float(np.max(np.abs(ref_w)) / np.sqrt(np.mean(ref_w ** 2))),
+        "crest_factor": float(peak_ref / np.sqrt(mean_ref2)),
         "cycles": int(cycles),
         "period_two": period_two,
     }
     if harvester.enabled:
-        power = float(np.mean(chi * xw[:, V] ** 2 / r))
         out["mean_power"] = power
         out["mean_power_ref"] = power * power_reference_factor(mounting, section)
     return out
+
+
+def _refined(t, x, ref, found, crossings, width, harvester, tol):
+    """Amplitudes (width,), peak of the reference, mean v^2 and mean ref^2 (module doc)."""
+    cycles = crossings.size - 1
+    period = (crossings[-1] - crossings[0]) / cycles
+    amp = np.zeros(width)
+    columns = [col for col in _AMPLITUDE_COLUMNS if col < width]
+    status = classify(found, tol=tol, count=cycles).status if cycles >= 2 else "unsettled"
+    if status in ("settled", "period-two"):
+        per = 2 if status == "period-two" and cycles >= 4 else 1
+        amp[columns] = fourier_extrema(t, x[:, columns], crossings[0], per * period,
+                                       cycles // per)
+    else:
+        lo, hi = np.searchsorted(t, crossings[[0, -1]])
+        for col in columns:
+            y = x[:, col]
+            amp[col] = max(_largest(cycle_peaks(t, y, crossings)[1], y[lo:hi]),
+                           _largest(cycle_peaks(t, -y, crossings)[1], -y[lo:hi]))
+    mean_ref2 = integral(t, ref ** 2, crossings[0], crossings[-1]) / (crossings[-1] - crossings[0])
+    peak_ref = float(amp[V] if harvester else amp[ALPHA])
+    return amp, peak_ref, (mean_ref2 if harvester else None), mean_ref2
+
+
+def _largest(peaks: np.ndarray, samples: np.ndarray) -> float:
+    """The largest refined per-cycle peak, or the largest sample when no whole window."""
+    return float(peaks.max()) if peaks.size else float(samples.max())
+
+
+WINDOW_TAU = 1000.0
+"""The paper's measurement block (20000 steps of 0.05) in tau: the longest window measured."""
+FLOOR = 1e-9
+"""rad: a pitch below this over the last tenth of a series has decayed (MODEL.md 4)."""
+_MARGIN = 3  # samples kept beyond the window's end crossings (for the local fits there)
+
+
+def settled_cycle(tau: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mounting: str,
+                  window: float = WINDOW_TAU, count: int = SETTLE_CYCLES,
+                  tol: float = SETTLE_TOL) -> dict:
+    """Status and measurement of a sampled response (a run log, the live march's history).
+
+    ``tau`` (m,) in dimensionless time, ``x_full`` (m, 15 or 14). Returns {"status",
+    "window", "measure"}: status "decayed" (|alpha| < FLOOR over the last tenth), else
+    :func:`.cycles.classify` of the last ``count`` cycles (settled, period-two, growing,
+    decaying, unsettled); window, the slice of samples measured: the whole cycles of the
+    steady tail within the last ``window`` for settled and period-two, else the last
+    ``count`` cycles (fewer when there are fewer); measure, :func:`measure_cycle` of
+    that slice (None before one whole cycle).
+    """
+    harvester = Harvester(mounting=mounting, chi=chi, r=r)
+    tau = np.asarray(tau, dtype=float)
+    x = np.asarray(x_full, dtype=float)
+    alpha = x[:, ALPHA] if x.size else np.zeros(0)
+    if alpha.size and np.abs(alpha[-max(1, alpha.size // 10):]).max() < FLOOR:
+        return {"status": "decayed", "window": None, "measure": None}
+    found = find_cycles(tau, alpha, x[:, V] if harvester.enabled else None)
+    verdict = classify(found, tol=tol, count=count)
+    c = found.crossings
+    if c.size < 2:
+        return {"status": verdict.status, "window": None, "measure": None}
+    if verdict.start is None:
+        first = max(c.size - 1 - count, 0)
+    else:
+        recent = int(np.searchsorted(c, c[-1] - window * (1 + 1e-12)))
+        first = max(verdict.start, recent)
+        if verdict.status == "period-two":
+            first += (c.size - 1 - first) % 2
+    lo = max(int(np.searchsorted(tau, c[first])) - 1 - _MARGIN, 0)
+    if first > 0:       # keep the previous crossing out of the window
+        lo = max(lo, int(np.searchsorted(tau, c[first - 1])))
+    hi = min(int(np.searchsorted(tau, c[-1])) + 1 + _MARGIN, tau.size)
+    sel = slice(lo, hi)
+    m = measure_cycle(tau[sel], x[sel], chi=chi, r=r, mounting=mounting, period_two_tol=tol)
+    return {"status": verdict.status, "window": sel, "measure": m}

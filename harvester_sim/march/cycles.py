@@ -1,0 +1,270 @@
+"""Cycles of a sampled response, measured independently of where the samples fall.
+
+A sampled maximum falls short of the true one by up to 1 - cos(pi/N) with N samples a
+cycle (0.2 % at N = 50), and a linearly interpolated zero crossing is off by O(1/N^2) of a
+cycle, both depending on the phase of the samples. Here every zero crossing and every
+per-cycle extremum is refined by the interpolating polynomial through the samples around
+it (Lagrange, on the samples' own times, so irregular spacing is fine): 6 samples around a
+crossing (degree 5), 7 around an extremum (degree 6). A smooth response sampled at
+N >= 16 a cycle then gives its crossings and peaks to about 1e-4 (a sinusoid: 1e-6)
+whatever the rate and the phase of the samples.
+
+The one settled / period-two rule of the package (:func:`classify`; the live march, the
+log comparison and the period-two flag of the block march all use it) reads per-cycle
+features: the cycle lengths between upward zero crossings of the reference (the voltage;
+the pitch without harvester) and the upper peak of the pitch and of the reference in each
+cycle. Over the last ``count`` cycles:
+
+* settled: every feature varies by at most ``tol`` (max - min <= tol |mean|), the paper's
+  0.1 % (MODEL.md 4) applied cycle by cycle;
+* period-two: a feature splits into two interleaved levels (:func:`alternates`);
+* growing / decaying: the pitch peak rises / falls from every cycle to the next;
+* unsettled otherwise, and with fewer than ``count`` whole cycles.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SETTLE_TOL = 1e-3
+"""The paper's 0.1 % criterion."""
+SETTLE_CYCLES = 6
+"""Whole cycles the rule reads (three of each parity for the period-two test)."""
+CROSSING_POINTS = 6
+EXTREMUM_POINTS = 7
+_NEWTON = 12
+
+
+# -- local interpolation -----------------------------------------------------------------
+def _windows(m: int, anchors: np.ndarray, points: int, first: int) -> np.ndarray:
+    """Start index of a window of ``points`` samples for each anchor (``first`` samples
+    before it), shifted inwards at the ends of the series."""
+    return np.clip(anchors - first, 0, max(m - points, 0))
+
+
+def _fit(t, y, anchors, points, first):
+    """Ascending coefficients (k, p) of the interpolating polynomials in s = (t - t_a) / h_a
+    (t_a = t[anchor], h_a = t[anchor + 1] - t[anchor]) through ``points`` samples."""
+    points = min(points, t.size)
+    lo = _windows(t.size, anchors, points, first)
+    idx = lo[:, None] + np.arange(points)
+    h = t[anchors + 1] - t[anchors]
+    s = (t[idx] - t[anchors][:, None]) / h[:, None]
+    vander = s[:, :, None] ** np.arange(points)
+    return np.linalg.solve(vander, y[idx][:, :, None])[:, :, 0], h
+
+
+def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    out = c[:, -1].copy()
+    for j in range(c.shape[1] - 2, -1, -1):
+        out = out * s + c[:, j]
+    return out
+
+
+def _derivative(c: np.ndarray) -> np.ndarray:
+    return c[:, 1:] * np.arange(1, c.shape[1])
+
+
+def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np.ndarray:
+    """Times where ``y`` crosses zero upwards (y[i] < 0 <= y[i+1]).
+
+    Refined by the degree-5 interpolant through the six samples around each crossing;
+    ``refine=False``: linear interpolation between the two samples (the paper's).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    i = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
+    s = -y[i] / (y[i + 1] - y[i])
+    if refine and i.size and t.size >= 3:
+        c, _ = _fit(t, y, i, CROSSING_POINTS, CROSSING_POINTS // 2 - 1)
+        dc = _derivative(c)
+        for _ in range(_NEWTON):
+            slope = _horner(dc, s)
+            step = np.divide(_horner(c, s), slope, out=np.zeros_like(s), where=slope > 0)
+            s = np.clip(s - step, 0.0, 1.0)
+    return t[i] + (t[i + 1] - t[i]) * s
+
+
+def refined_maxima(t: np.ndarray, y: np.ndarray, anchors: np.ndarray) -> np.ndarray:
+    """The maximum of ``y`` near each sample index in ``anchors`` (a sample larger than
+    its neighbours): the largest value of the degree-6 interpolant through the seven
+    samples around it, within one sample spacing of the anchor."""
+    anchors = np.asarray(anchors, dtype=np.int64)
+    if anchors.size == 0 or t.size < 3:
+        return y[anchors]
+    anchors = np.clip(anchors, 0, t.size - 2)
+    c, _ = _fit(t, y, anchors, EXTREMUM_POINTS, EXTREMUM_POINTS // 2)
+    dc = _derivative(c)
+    ddc = _derivative(dc)
+    # start from the vertex of the parabola through the anchor and its neighbours
+    a, b = c[:, 2], c[:, 1]
+    s = np.clip(np.divide(-b, 2 * a, out=np.zeros_like(b), where=a < 0), -1.0, 1.0)
+    start = s.copy()
+    for _ in range(_NEWTON):
+        curv = _horner(ddc, s)
+        step = np.divide(_horner(dc, s), curv, out=np.zeros_like(s), where=curv < 0)
+        s = np.clip(s - step, -1.0, 1.0)
+    return np.maximum.reduce([_horner(c, s), _horner(c, start), y[anchors]])
+
+
+def integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
+    """The integral of ``y`` over [a, b] (t[0] <= a < b <= t[-1]): on each sample interval,
+    of the cubic through the four samples around it (O(h^4), irregular spacing allowed)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.size < 4:
+        return float(np.trapz(y, t)) if t.size > 1 else 0.0
+    first = max(int(np.searchsorted(t, a, "right")) - 1, 0)
+    last = min(int(np.searchsorted(t, b, "left")), t.size - 1)      # t[last] >= b
+    j = np.arange(first, last)                                        # intervals [t_j, t_j+1]
+    c, h = _fit(t, y, np.minimum(j, t.size - 2), 4, 1)
+    lo = np.zeros(j.size)
+    hi = np.ones(j.size)
+    lo[0] = (a - t[j[0]]) / h[0]
+    hi[-1] = (b - t[j[-1]]) / h[-1]
+    powers = np.arange(1, c.shape[1] + 1)
+    antider = c / powers
+    value = (np.sum(antider * hi[:, None] ** powers, axis=1)
+             - np.sum(antider * lo[:, None] ** powers, axis=1))
+    return float(np.sum(value * h))
+
+
+# -- per-cycle features --------------------------------------------------------------------
+def cycle_peaks(t: np.ndarray, y: np.ndarray, crossings: np.ndarray, *, refine: bool = True
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The upper peak of ``y`` in each cycle between ``crossings``: (cycle indices, peaks).
+
+    The windows are the cycles shifted so that ``y``'s peak lies in their middle (a peak
+    near a window edge could otherwise be counted in two cycles or in none); windows not
+    wholly inside the samples are left out, so a cycle index k (window around
+    crossings[k]..crossings[k+1]) may be missing at either end.
+    """
+    n_cycles = crossings.size - 1
+    if n_cycles < 1:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    length = (crossings[-1] - crossings[0]) / n_cycles
+    lo, hi = np.searchsorted(t, crossings[:2])
+    if hi <= lo:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    phase = t[lo + int(np.argmax(y[lo:hi]))] - crossings[0]
+    bounds = crossings + (phase - 0.5 * length)
+    k = np.flatnonzero((bounds[:-1] >= t[0]) & (bounds[1:] <= t[-1]))
+    if k.size == 0:
+        return k, np.zeros(0)
+    starts = np.searchsorted(t, bounds[k])
+    stops = np.searchsorted(t, bounds[k + 1])
+    k, starts, stops = k[stops > starts], starts[stops > starts], stops[stops > starts]
+    # index of the largest sample of each window
+    ids = np.repeat(np.arange(k.size), stops - starts)
+    pos = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)]) if k.size else ids
+    best = np.full(k.size, -np.inf)
+    np.maximum.at(best, ids, y[pos])
+    arg = np.full(k.size, -1)
+    hit = y[pos] == best[ids]
+    arg[ids[hit][::-1]] = pos[hit][::-1]               # first occurrence per window
+    return k, (refined_maxima(t, y, arg) if refine else y[arg])
+
+
+@dataclass(frozen=True)
+class Cycles:
+    """Upward zero crossings of the reference and the per-cycle features of a response.
+
+    ``features`` maps a name to (cycle indices, values): "length" (cycle k: crossings[k]
+    to crossings[k+1]), "alpha" (upper pitch peak) and "ref" (upper peak of the reference)
+    when it is not the pitch.
+    """
+
+    crossings: np.ndarray
+    features: dict
+
+    @property
+    def count(self) -> int:
+        return max(self.crossings.size - 1, 0)
+
+
+def find_cycles(t: np.ndarray, alpha: np.ndarray, ref: np.ndarray | None = None, *,
+                refine: bool = True) -> Cycles:
+    """The cycles of a response: upward zero crossings of ``ref`` (the voltage; None: the
+    pitch) and the per-cycle features the settled / period-two rule reads."""
+    t = np.asarray(t, dtype=float)
+    alpha = np.asarray(alpha, dtype=float)
+    reference = alpha if ref is None else np.asarray(ref, dtype=float)
+    crossings = upward_crossings(t, reference, refine=refine)
+    n = max(crossings.size - 1, 0)
+    features = {"length": (np.arange(n), np.diff(crossings)),
+                "alpha": cycle_peaks(t, alpha, crossings, refine=refine)}
+    if ref is not None:
+        features["ref"] = cycle_peaks(t, reference, crossings, refine=refine)
+    return Cycles(crossings, features)
+
+
+# -- the rule ------------------------------------------------------------------------------
+def alternates(values: np.ndarray, tol: float = SETTLE_TOL) -> bool:
+    """True when per-cycle ``values`` split into two interleaved levels: the even and odd
+    entries differ by more than ``tol`` (relative) and by more than their own spread."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 4:
+        return False
+    even, odd = values[0::2], values[1::2]
+    gap = abs(even.mean() - odd.mean())
+    spread = np.ptp(even) + np.ptp(odd)
+    return bool(gap > tol * abs(values.mean()) and gap > spread)
+
+
+def _steady_from(values: np.ndarray, tol: float) -> int:
+    """Smallest k such that values[k:] vary by at most tol |mean| (len(values) if none)."""
+    if values.size == 0:
+        return 0
+    rev = values[::-1]
+    hi = np.maximum.accumulate(rev)
+    lo = np.minimum.accumulate(rev)
+    mean = np.abs(np.cumsum(rev) / np.arange(1, rev.size + 1))
+    ok = (hi - lo) <= tol * mean
+    # the longest run of passes from the end
+    run = rev.size if ok.all() else int(np.argmin(ok))
+    return values.size - run
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """``status`` (settled, period-two, growing, decaying, unsettled) and ``start``, the
+    first cycle of the steady tail (crossings[start:] bound its whole cycles; None unless
+    settled or period-two)."""
+
+    status: str
+    start: int | None = None
+
+
+def _tail_start(cycles: Cycles, tol: float, parity: bool) -> int:
+    """First cycle from which every feature is steady (``parity``: its even and its odd
+    cycles each are, counted from the last cycle)."""
+    start = 0
+    for k, v in cycles.features.values():
+        groups = ((k[::-1][0::2][::-1], v[::-1][0::2][::-1]),
+                  (k[::-1][1::2][::-1], v[::-1][1::2][::-1])) if parity else ((k, v),)
+        for kk, vv in groups:
+            j = _steady_from(vv, tol)
+            start = max(start, int(kk[j]) if j < vv.size else cycles.count)
+    return start
+
+
+def classify(cycles: Cycles, *, tol: float = SETTLE_TOL, count: int = SETTLE_CYCLES) -> Verdict:
+    """The package's settled / period-two rule on the last ``count`` cycles (module doc)."""
+    if cycles.count < count:
+        return Verdict("unsettled")
+    last = cycles.count - count                       # first of the last ``count`` cycles
+    recent = {name: v[k >= last] for name, (k, v) in cycles.features.items()}
+    if any(v.size < count - 1 for v in recent.values()):
+        return Verdict("unsettled")            # a feature missing in the last cycles
+    if all(np.ptp(v) <= tol * abs(v.mean()) for v in recent.values()):
+        return Verdict("settled", min(_tail_start(cycles, tol, False), last))
+    if any(alternates(v[v.size % 2:], tol) for v in recent.values()):
+        start = min(_tail_start(cycles, tol, True), last)
+        return Verdict("period-two", start + (cycles.count - start) % 2)
+    steps = np.diff(recent["alpha"])
+    if np.all(steps > 0):
+        return Verdict("growing")
+    if np.all(steps < 0):
+        return Verdict("decaying")
+    return Verdict("unsettled")
