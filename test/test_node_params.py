@@ -125,11 +125,16 @@ def test_divergence_stops_the_march_and_reset_recovers():
     assert len(live.advance(100)) == 100 and live.tau > tau     # time never goes back
 
 
-def test_an_unstable_step_is_a_fault():
-    live = march(r=1e-3, dt=0.5)               # transducer pole -143: Heun unstable
-    live.advance(2000)
-    assert live.fault and "diverged" in live.fault
-    assert np.all(np.abs(live.states["nfom"]) <= 100.0)
+def test_an_unstable_step_is_sub_stepped():
+    live = march(r=1e-3, dt=0.5)               # transducer pole -143: Heun needs sub-steps
+    chunk = live.advance(2000)
+    assert live.fault is None and len(chunk) == 2000
+    assert live.substeps["nfom"] == math.ceil(0.5 / (0.9 * 2 / 142.857142857))   # 2/|pole|
+    # on the march a fine step gives: the pitch over the last 300 tau of the 1000
+    fine = nfom(7.0, harvester=Harvester("plunge", 0.2, 1e-3))
+    _, ref = integrate(fine, initial_state(fine), 80000, 0.0125, record_every=40)
+    got = np.abs(chunk.full["nfom"][-600:, ALPHA]).max()
+    assert got == pytest.approx(np.abs(ref[-600:, ALPHA]).max(), rel=2e-2)
 
 
 def test_running_estimate_matches_the_measurement():

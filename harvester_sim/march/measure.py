@@ -167,16 +167,19 @@ def settled_cycle(tau: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, 
     "window", "measure"}: status "decayed" (|alpha| < FLOOR over the last tenth), else
     :func:`.cycles.classify` of the last ``count`` cycles (settled, period-two, growing,
     decaying, unsettled); window, the slice of samples measured: the whole cycles of the
-    steady tail within the last ``window`` for settled and period-two, else the last
-    ``count`` cycles (fewer when there are fewer); measure, :func:`measure_cycle` of
-    that slice (None before one whole cycle).
+    steady tail within the last ``window`` for settled and period-two, the last tenth for
+    decayed, else the last ``count`` cycles (fewer when there are fewer); measure,
+    :func:`measure_cycle` of that slice (None before one whole cycle; for decayed, the
+    largest |.| of the last tenth, no period).
     """
     harvester = Harvester(mounting=mounting, chi=chi, r=r)
     tau = np.asarray(tau, dtype=float)
     x = np.asarray(x_full, dtype=float)
     alpha = x[:, ALPHA] if x.size else np.zeros(0)
-    if alpha.size and np.abs(alpha[-max(1, alpha.size // 10):]).max() < FLOOR:
-        return {"status": "decayed", "window": None, "measure": None}
+    tail = slice(alpha.size - max(1, alpha.size // 10), alpha.size)
+    if alpha.size and np.abs(alpha[tail]).max() < FLOOR:
+        return {"status": "decayed", "window": tail,
+                "measure": _decayed(x[tail], chi, r, mounting, harvester.enabled)}
     found = find_cycles(tau, alpha, x[:, V] if harvester.enabled else None)
     verdict = classify(found, tol=tol, count=count)
     c = found.crossings
@@ -196,3 +199,14 @@ def settled_cycle(tau: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, 
     sel = slice(lo, hi)
     m = measure_cycle(tau[sel], x[sel], chi=chi, r=r, mounting=mounting, period_two_tol=tol)
     return {"status": verdict.status, "window": sel, "measure": m}
+
+
+def _decayed(x, chi, r, mounting, harvester) -> dict:
+    """The measurement keys for a decayed response: max |.| and the mean power of ``x``."""
+    amp = np.abs(x).max(axis=0)
+    power = float(np.mean(chi * x[:, V] ** 2 / r)) if harvester else None
+    return {"alpha_deg": math.degrees(amp[ALPHA]), "xi": float(amp[XI]),
+            "delta_deg": math.degrees(amp[DELTA]), "v": float(amp[V]) if harvester else None,
+            "period": None, "omega": None, "mean_power": power,
+            "mean_power_ref": None if power is None else power * power_reference_factor(mounting),
+            "crest_factor": None, "cycles": 0, "period_two": False}

@@ -10,8 +10,17 @@ the simulated time, and applies parameter changes between steps:
   (the transducer moved to another degree of freedom starts discharged);
 * dt, omega_alpha, divergence_bound: only the stepping changes.
 
+Every output step of dt is marched as the sub-steps that keep Heun inside its stability
+region for the current spectrum and amplitude (:mod:`harvester_sim.march.stability`):
+one wherever dt is stable (the paper's dtau = 0.05 in its cases), more for a stiff case
+(a small r, a large amplitude at a small U*), always on the same output grid.
+
 Simulated time is accumulated step by step, sim_time += dt / (U* omega_alpha), so a run
 with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t).
+
+The running limit-cycle estimate (:meth:`LiveMarch.lco`) applies the package's one rule
+(:func:`harvester_sim.march.measure.settled_cycle`, the same as the log comparison) to the
+last HISTORY_TAU of the march, kept every HISTORY_SPACING.
 """
 from __future__ import annotations
 
@@ -20,16 +29,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..march import initial_state, integrate, measure_cycle
+from ..march import initial_state
+from ..march.measure import WINDOW_TAU, settled_cycle
+from ..march.stability import StabilityError, StepGuard, march_stable
 from ..model import Harvester, nfom
 from ..model.system import V, PolynomialSystem
 from .parameters import MODEL_KEYS, check
 
 REBUILD_KEYS = ("u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref")
-HISTORY_TAU = 600.0
-"""Length (in tau) of the window of the running limit-cycle estimate (~8 cycles at U* = 7)."""
-SETTLED_TOL = 1e-3
-"""The paper's 0.1 % criterion, applied to the two halves of the window."""
+HISTORY_TAU = 1.5 * WINDOW_TAU
+"""Length (in tau) of the history the running limit-cycle estimate reads: the paper's
+measurement block (1000 tau, ~13 cycles at U* = 7) and the cycles before it."""
+HISTORY_SPACING = 0.25
+"""tau between two remembered states (about 300 a cycle at U* = 7)."""
 
 
 def build_systems(config: dict) -> dict[str, PolynomialSystem]:
@@ -72,7 +84,7 @@ class Chunk:
 
 
 class LiveMarch:
-    """The real-time march of issue 5 (see the module docstring for the change rules)."""
+    """The real-time march (see the module docstring for the change rules)."""
 
     def __init__(self, config: dict, systems: dict[str, PolynomialSystem] | None = None):
         self.config = checked_config(config)
@@ -80,6 +92,7 @@ class LiveMarch:
         self.tau = 0.0
         self.sim_time = 0.0
         self.steps = 0
+        self._guards = self._new_guards()
         self.reset()
 
     # -- state -----------------------------------------------------------------
@@ -87,6 +100,14 @@ class LiveMarch:
     def step_seconds(self) -> float:
         """Simulated seconds per step: dtau / (U* omega_alpha)."""
         return self.config["dt"] / (self.config["u_star"] * self.config["omega_alpha"])
+
+    @property
+    def substeps(self) -> dict[str, int]:
+        """Heun sub-steps per output step of each model at the moment."""
+        return {name: guard.m for name, guard in self._guards.items()}
+
+    def _new_guards(self) -> dict[str, StepGuard]:
+        return {name: StepGuard(s, self.config["dt"]) for name, s in self.systems.items()}
 
     def reset(self) -> None:
         """Back to the paper's initial condition; tau and the clock keep running forward."""
@@ -128,17 +149,25 @@ class LiveMarch:
                 self.states[name] = np.array(z, dtype=float)
             self.systems = systems
             self._clear_history()
+        dt_changed = config["dt"] != self.config["dt"]
         self.config = config
+        if systems is not None or dt_changed:
+            self._guards = self._new_guards()
 
     # -- stepping ----------------------------------------------------------------
     def advance(self, n_steps: int) -> Chunk:
-        """March ``n_steps`` Heun steps (fewer if the state diverges: then ``fault`` is set)."""
+        """March ``n_steps`` steps of dt (fewer if the state diverges: then ``fault`` is set)."""
         if self.fault is not None:
             n_steps = 0
         dt, bound = self.config["dt"], self.config["divergence_bound"]
         reduced, full, valid = {}, {}, n_steps
         for name, system in self.systems.items():
-            _, z = integrate(system, self.states[name], n_steps, dt)
+            try:
+                _, z, _ = march_stable(system, self.states[name], n_steps, dt, self._guards[name])
+            except StabilityError as exc:
+                self.fault = (f"{name} cannot be marched at tau = {self.tau:.2f}: {exc}; the "
+                              "march is stopped, ~/reset restarts it")
+                z, valid = np.zeros((0, system.n)), 0
             x = system.reconstruct(z)
             with np.errstate(invalid="ignore"):
                 bad = ~np.all(np.abs(x) <= bound, axis=1)     # NaN compares False: bad too
@@ -156,9 +185,9 @@ class LiveMarch:
         if valid:
             for name in self.systems:
                 self.states[name] = reduced[name][valid - 1].copy()
+            self._remember(chunk)
             self.tau, self.sim_time = float(chunk.tau[-1]), float(chunk.sim_time[-1])
             self.steps += valid
-            self._remember(chunk)
         return chunk
 
     # -- running limit-cycle estimate --------------------------------------------
@@ -166,30 +195,29 @@ class LiveMarch:
         self._history = collections.deque()
 
     def _remember(self, chunk: Chunk) -> None:
-        self._history.append((chunk.tau, chunk.full))
-        while self._history and self._history[0][0][-1] < self.tau - HISTORY_TAU:
+        """Keep every state whose global step count is a multiple of the spacing."""
+        stride = max(1, int(round(HISTORY_SPACING / self.config["dt"])))
+        first = (-self.steps - 1) % stride           # chunk row of the next multiple
+        rows = slice(first, len(chunk), stride)
+        if rows.start < len(chunk):
+            self._history.append((chunk.tau[rows], {n: x[rows] for n, x in chunk.full.items()}))
+        end = float(chunk.tau[-1])
+        while self._history and self._history[0][0][-1] < end - HISTORY_TAU:
             self._history.popleft()
 
     def lco(self, name: str) -> dict | None:
-        """Measurement (march.measure_cycle) over the last half of the window, with
-        ``settled``: both halves agree to 0.1 % in pitch and voltage. None before one
-        whole cycle."""
+        """The running estimate of model ``name``: :func:`~harvester_sim.march.measure.
+        settled_cycle` on the history (the settled tail, else the last cycles), with
+        ``status``, ``settled`` and ``period_two``. None before one whole cycle (unless
+        decayed)."""
         if not self._history:
             return None
         t = np.concatenate([tau for tau, _ in self._history])
         x = np.concatenate([full[name] for _, full in self._history])
         keep = t >= self.tau - HISTORY_TAU
-        t, x = t[keep], x[keep]
         case = {k: self.config[k] for k in ("chi", "r", "mounting")}
-        middle = 0.5 * (t[0] + t[-1])
-        first = measure_cycle(t[t < middle], x[t < middle], **case)
-        last = measure_cycle(t[t >= middle], x[t >= middle], **case)
-        if last is None:
-            last = measure_cycle(t, x, **case)
-            if last is None:
-                return None
-        settled = first is not None and all(
-            abs(last[key] - first[key]) <= SETTLED_TOL * abs(last[key])
-            for key in ("alpha_deg", "v"))
-        return {**last, "settled": bool(settled)}
-
+        found = settled_cycle(t[keep], x[keep], **case)
+        status = found["status"]
+        flags = {"status": status, "settled": status == "settled",
+                 "period_two": status == "period-two"}
+        return None if found["measure"] is None else {**found["measure"], **flags}

@@ -1,0 +1,208 @@
+"""Heun's stability region, and the sub-steps that keep a march inside it.
+
+Heun's step multiplies a mode x' = lambda x by R(z) = 1 + z + z^2 / 2, z = lambda h, so a
+decaying mode stays decaying only where |R(z)| <= 1, Heun's stability region. The rule:
+
+* the step h is checked against the spectrum of the linear part A and of the Jacobian at
+  the current amplitude, A + g diag(s'(Y)) p with Y the largest |spring coordinate| reached
+  (for the cubic pitch spring s(alpha) = (1/U*)^2 beta_alpha alpha^3, the local stiffness
+  3 (1/U*)^2 beta_alpha Y^2 joins the linear one);
+* every eigenvalue with Re lambda < 0 needs |R(lambda h)| <= 1. Along the ray
+  z = u e^{i theta} the region ends at the one positive root u* of
+  u^3 / 4 + s u^2 + 2 s^2 u + 2 s = 0, s = cos theta = Re lambda / |lambda|, so
+  h <= u*(s) / |lambda| (a real eigenvalue: h <= 2 / |lambda|);
+* an eigenvalue with Re lambda >= 0 (a growing mode: no step can make it decay) needs
+  |lambda| h <= 1, where Heun's growth is within |z|^3 / 6 of the exact one;
+* the largest step allowed by every eigenvalue, times SAFETY, is the stable step h*. An
+  output step dt <= h* is marched as it is (m = 1: the paper's march at dtau = 0.05 in
+  every case of the paper); a larger one as m = ceil(dt / h*) sub-steps of dt / m, so the
+  output grid stays the requested one.
+
+:class:`StepGuard` keeps m in step with the amplitude during a march (a new Jacobian only
+when the amplitude leaves the band it was evaluated for); :func:`march_stable` marches
+with it, re-marching a stretch with more sub-steps when the amplitude it reached needs
+them.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.system import ALPHA, PolynomialSystem
+
+SAFETY = 0.9
+"""Fraction of the largest stable step the march uses."""
+MAX_SUBSTEPS = 100_000
+"""More sub-steps than this per output step is refused (a step that cannot be made stable)."""
+GROWTH = 1.5
+"""The Jacobian is evaluated at GROWTH x the amplitude reached, a margin for its growth."""
+STRETCH = 1000
+"""Output steps marched between two checks of the amplitude (so m follows it)."""
+_BAND = 4.0      # re-evaluated when the amplitude falls below 1 / _BAND of that amplitude
+
+
+class StabilityError(ValueError):
+    """The requested step is outside Heun's stability region and may not be sub-stepped
+    (or would need more than MAX_SUBSTEPS sub-steps)."""
+
+
+def amplification(z):
+    """Heun's amplification factor R(z) = 1 + z + z^2 / 2."""
+    return 1.0 + z + 0.5 * z * z
+
+
+def _boundary(s: np.ndarray) -> np.ndarray:
+    """The positive root u* of u^3/4 + s u^2 + 2 s^2 u + 2 s = 0 for s in [-1, 0): where the
+    ray from 0 at cos(angle) = s leaves the region, in units of |z|. The cubic increases
+    monotonically (its derivative has no real root), u* lies in (0, 3]."""
+    lo, hi = np.zeros_like(s), np.full_like(s, 3.0)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        f = ((0.25 * mid + s) * mid + 2.0 * s * s) * mid + 2.0 * s
+        neg = f < 0
+        lo = np.where(neg, mid, lo)
+        hi = np.where(neg, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def step_limits(eigenvalues: np.ndarray) -> np.ndarray:
+    """The largest step each eigenvalue allows (module doc); inf for lambda = 0."""
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    size = np.abs(lam)
+    out = np.full(lam.size, np.inf)
+    nonzero = size > 0
+    decaying = nonzero & (lam.real < 0)
+    growing = nonzero & ~decaying
+    out[decaying] = _boundary(lam.real[decaying] / size[decaying]) / size[decaying]
+    out[growing] = 1.0 / size[growing]
+    return out
+
+
+def spring_amplitude(system: PolynomialSystem, states: np.ndarray) -> np.ndarray:
+    """max |p_k x| over ``states`` (..., n) for each spring k: the amplitude the local
+    stiffness is evaluated at."""
+    y = np.abs(np.asarray(states, dtype=float).reshape(-1, system.n) @ system.p.T)
+    return y.max(axis=0) if y.shape[0] else np.zeros(system.p.shape[0])
+
+
+def local_jacobian(system: PolynomialSystem, amplitude) -> np.ndarray:
+    """A + g diag(s'(Y)) p: the Jacobian with every spring at amplitude Y (k,)."""
+    y = np.broadcast_to(np.asarray(amplitude, dtype=float), (system.p.shape[0],))
+    return system.a + (system.g * system.springs_derivative(y)) @ system.p
+
+
+def substeps_for(step_limit: float, dt: float) -> int:
+    """Sub-steps of one output step dt for the stable step ``step_limit`` (before SAFETY)."""
+    stable = SAFETY * step_limit
+    return 1 if dt <= stable else int(math.ceil(dt / stable * (1 - 1e-12)))
+
+
+def describe(system: PolynomialSystem, dt: float, amplitude=0.0) -> str:
+    """Why ``dt`` needs sub-steps (or '' when it does not): the limiting eigenvalue."""
+    parts = [("the linear part A", np.linalg.eigvals(system.a))]
+    y = np.broadcast_to(np.asarray(amplitude, dtype=float), (system.p.shape[0],))
+    if np.any(y > 0):
+        parts.append((f"the Jacobian at the spring amplitude {float(y.max()):.4g}",
+                      np.linalg.eigvals(local_jacobian(system, y))))
+    worst = None
+    for what, lam in parts:
+        limits = step_limits(lam)
+        i = int(np.argmin(limits))
+        if worst is None or limits[i] < worst[0]:
+            worst = (limits[i], what, lam[i])
+    limit, what, lam = worst
+    m = substeps_for(limit, dt)
+    if m == 1:
+        return ""
+    case = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                     for k, v in system.info.items() if k in ("model", "u_star", "mounting",
+                                                              "chi", "r"))
+    return (f"dtau = {dt:g} is outside Heun's stability region |1 + z + z^2/2| <= 1 "
+            f"({case}): the eigenvalue {lam.real:.4g}{lam.imag:+.4g}i of {what} allows "
+            f"steps up to {limit:.4g}; a stable march needs {m} sub-steps of dtau/{m}")
+
+
+class StepGuard:
+    """The sub-steps per output step ``dt`` of one system's march, kept up to date with
+    the amplitude (module doc). ``strict``: never sub-step; raise StabilityError instead."""
+
+    def __init__(self, system: PolynomialSystem, dt: float, *, strict: bool = False):
+        self.system, self.dt, self.strict = system, float(dt), strict
+        self.linear_limit = float(step_limits(np.linalg.eigvals(system.a)).min())
+        self.bound = np.zeros(system.p.shape[0])      # amplitudes the current m covers
+        self.m = self._check(substeps_for(self.linear_limit, self.dt), self.bound)
+
+    def _check(self, m: int, amplitude) -> int:
+        if m > 1 and self.strict:
+            raise StabilityError(describe(self.system, self.dt, amplitude)
+                                 + " (not sub-stepped: the integrator is fixed as the paper's)")
+        if m > MAX_SUBSTEPS:
+            raise StabilityError(describe(self.system, self.dt, amplitude)
+                                 + f", more than {MAX_SUBSTEPS}: refused")
+        return m
+
+    def substeps(self, amplitude) -> int:
+        """Sub-steps needed at spring amplitudes ``amplitude`` (k,) (or a scalar for all)."""
+        y = np.broadcast_to(np.asarray(amplitude, dtype=float), self.bound.shape)
+        if not np.all(np.isfinite(y)):
+            raise StabilityError(f"the state is not finite (dtau = {self.dt:g}, "
+                                 f"{self.m} sub-steps)")
+        if np.any(y > self.bound) or np.all(y * _BAND < self.bound):
+            bound = GROWTH * y
+            if np.any(bound > 0) and np.any(self.system.coeffs):
+                lam = np.linalg.eigvals(local_jacobian(self.system, bound))
+                limit = min(self.linear_limit, float(step_limits(lam).min()))
+            else:
+                limit = self.linear_limit
+            self.m = self._check(substeps_for(limit, self.dt), bound)
+            self.bound = bound
+        return self.m
+
+
+def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: float,
+                 guard: StepGuard | None = None, *, backend: str | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, int]:
+    """March ``n_steps`` output steps of ``dt``, each as the guard's m Heun sub-steps.
+
+    Returns ``(x_end, samples (n_steps, n) after every output step, the largest m
+    used)``, checking the amplitude every STRETCH output steps. A stretch whose amplitude
+    needs more sub-steps than it was marched with (or
+    that left the finite numbers) is marched again from its start with the m its
+    amplitude needs, in shorter stretches; StabilityError when no m <= MAX_SUBSTEPS will
+    do (or, with a strict guard, as soon as m > 1 would be needed).
+    """
+    from .heun import integrate
+
+    guard = guard or StepGuard(system, dt)
+    x = np.array(x0, dtype=float)
+    samples = np.empty((n_steps, system.n))
+    amplitude = spring_amplitude(system, x)
+    pos, stretch, used, least = 0, STRETCH, 1, 1
+    while pos < n_steps:
+        k = min(stretch, n_steps - pos)
+        m = max(guard.substeps(amplitude), least)
+        with np.errstate(over="ignore", invalid="ignore"):
+            x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend)
+            reached = spring_amplitude(system, s)
+        finite = bool(np.all(np.isfinite(s)))
+        if finite and guard.substeps(np.maximum(reached, amplitude)) <= m:
+            samples[pos:pos + k] = s
+            x, pos, used, amplitude = x_end, pos + k, max(used, m), reached
+            stretch = STRETCH
+            continue
+        # too few sub-steps for the amplitude reached: again, shorter, with more
+        if finite:
+            amplitude = np.maximum(reached, amplitude)
+        if not finite or guard.substeps(amplitude) <= m:
+            least = guard._check(2 * m, amplitude)    # left the numbers: more, whatever Y says
+        stretch = max(1, k // 4)
+    return x, samples, used
+
+
+def needs_alpha_only(system: PolynomialSystem) -> bool:
+    """True when every spring acts on the pitch (the batched block march can then bound
+    the spring amplitude by its running maximum of |alpha|)."""
+    watch = np.eye(system.full_dim)[ALPHA] if system.basis is None else system.basis[ALPHA]
+    return all(np.allclose(row, watch, rtol=0, atol=1e-14 * np.abs(watch).max())
+               for row in system.p)
