@@ -36,7 +36,8 @@ from ..model.system import ALPHA, V, PolynomialSystem
 from . import initial_state
 from .kernel import advance, step_operators
 from .measure import PERIOD_TWO_TOL, measure_cycle
-from .stability import StabilityError, StepGuard, march_stable, needs_alpha_only, spring_amplitude
+from .stability import (DIVERGED, StabilityError, StepGuard, march_stable, needs_alpha_only,
+                        spring_amplitude)
 
 STATUSES = ("converged", "decayed", "unconverged", "period-two", "diverged")
 LCO_KEYS = ("status", "alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
@@ -170,6 +171,12 @@ def find_lcos(systems: list[PolynomialSystem], x0=None, *, dt: float = 0.05,
                 if strict:
                     raise
                 failed[c] = str(exc)
+                continue
+            if samples.shape[0] < block_steps:
+                failed[c] = (f"the state left |x| <= {DIVERGED:g} at tau = "
+                             f"{dt * ((block - 1) * block_steps + samples.shape[0]):.2f} with "
+                             "every step inside Heun's stability region (and at twice the "
+                             "sub-steps): the model's own growth")
                 continue
             marched[c] = samples
             peaks[i] = float(np.abs(samples @ _alpha_row(systems[c])).max())

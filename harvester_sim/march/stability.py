@@ -21,7 +21,8 @@ decaying mode stays decaying only where |R(z)| <= 1, Heun's stability region. Th
 :class:`StepGuard` keeps m in step with the amplitude during a march (a new Jacobian only
 when the amplitude leaves the band it was evaluated for); :func:`march_stable` marches
 with it, re-marching a stretch with more sub-steps when the amplitude it reached needs
-them.
+them, and stopping where the solution itself leaves a bound (its own growth: every step
+was inside the region, and twice the sub-steps leave it too).
 """
 from __future__ import annotations
 
@@ -37,6 +38,8 @@ MAX_SUBSTEPS = 100_000
 """More sub-steps than this per output step is refused (a step that cannot be made stable)."""
 GROWTH = 1.5
 """The Jacobian is evaluated at GROWTH x the amplitude reached, a margin for its growth."""
+DIVERGED = 1e6
+"""A full state beyond this has diverged, whatever the model (march_stable's default bound)."""
 STRETCH = 1000
 """Output steps marched between two checks of the amplitude (so m follows it)."""
 _BAND = 4.0      # re-evaluated when the amplitude falls below 1 / _BAND of that amplitude
@@ -95,7 +98,10 @@ def local_jacobian(system: PolynomialSystem, amplitude) -> np.ndarray:
 def substeps_for(step_limit: float, dt: float) -> int:
     """Sub-steps of one output step dt for the stable step ``step_limit`` (before SAFETY)."""
     stable = SAFETY * step_limit
-    return 1 if dt <= stable else int(math.ceil(dt / stable * (1 - 1e-12)))
+    if dt <= stable:
+        return 1
+    return int(math.ceil(dt / stable * (1 - 1e-12))) if stable * MAX_SUBSTEPS >= dt \
+        else MAX_SUBSTEPS + 1
 
 
 def describe(system: PolynomialSystem, dt: float, amplitude=0.0) -> str:
@@ -151,7 +157,8 @@ class StepGuard:
         if np.any(y > self.bound) or np.all(y * _BAND < self.bound):
             bound = GROWTH * y
             if np.any(bound > 0) and np.any(self.system.coeffs):
-                lam = np.linalg.eigvals(local_jacobian(self.system, bound))
+                jac = local_jacobian(self.system, bound)
+                lam = np.linalg.eigvals(jac) if np.all(np.isfinite(jac)) else np.array([np.inf])
                 limit = min(self.linear_limit, float(step_limits(lam).min()))
             else:
                 limit = self.linear_limit
@@ -161,16 +168,18 @@ class StepGuard:
 
 
 def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: float,
-                 guard: StepGuard | None = None, *, backend: str | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, int]:
+                 guard: StepGuard | None = None, *, bound: float = DIVERGED,
+                 backend: str | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """March ``n_steps`` output steps of ``dt``, each as the guard's m Heun sub-steps.
 
-    Returns ``(x_end, samples (n_steps, n) after every output step, the largest m
-    used)``, checking the amplitude every STRETCH output steps. A stretch whose amplitude
-    needs more sub-steps than it was marched with (or
-    that left the finite numbers) is marched again from its start with the m its
-    amplitude needs, in shorter stretches; StabilityError when no m <= MAX_SUBSTEPS will
-    do (or, with a strict guard, as soon as m > 1 would be needed).
+    Returns ``(x_end, samples (k, n) after every output step, the largest m used)``,
+    checking the amplitude every STRETCH output steps. A stretch whose amplitude needs
+    more sub-steps than it was marched with is marched again from its start with the m
+    its amplitude needs, in shorter stretches. A full state beyond ``bound`` (or not
+    finite) with every step inside the region is the solution's own growth: confirmed by
+    a march at twice the sub-steps, the march stops there, the offending state being the
+    last of the k < n_steps samples. StabilityError when the amplitude needs more than
+    MAX_SUBSTEPS (or, with a strict guard, as soon as m > 1 would be needed).
     """
     from .heun import integrate
 
@@ -178,25 +187,27 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
     x = np.array(x0, dtype=float)
     samples = np.empty((n_steps, system.n))
     amplitude = spring_amplitude(system, x)
-    pos, stretch, used, least = 0, STRETCH, 1, 1
+    pos, stretch, used, least, outside = 0, STRETCH, 1, 1, False
     while pos < n_steps:
         k = min(stretch, n_steps - pos)
         m = max(guard.substeps(amplitude), least)
         with np.errstate(over="ignore", invalid="ignore"):
             x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend)
-            reached = spring_amplitude(system, s)
-        finite = bool(np.all(np.isfinite(s)))
-        if finite and guard.substeps(np.maximum(reached, amplitude)) <= m:
-            samples[pos:pos + k] = s
-            x, pos, used, amplitude = x_end, pos + k, max(used, m), reached
-            stretch = STRETCH
+            out = ~np.all(np.abs(system.reconstruct(s)) <= bound, axis=1)   # NaN: out too
+        first_out = int(np.argmax(out)) if out.any() else k
+        reached = spring_amplitude(system, s[:first_out])
+        if guard.substeps(np.maximum(reached, amplitude)) > m:
+            amplitude = np.maximum(reached, amplitude)       # too few sub-steps: again,
+            stretch = max(1, k // 4)                         # shorter, with more
             continue
-        # too few sub-steps for the amplitude reached: again, shorter, with more
-        if finite:
-            amplitude = np.maximum(reached, amplitude)
-        if not finite or guard.substeps(amplitude) <= m:
-            least = guard._check(2 * m, amplitude)    # left the numbers: more, whatever Y says
-        stretch = max(1, k // 4)
+        if first_out < k and not outside:                   # confirm at twice the sub-steps
+            outside, least = True, 2 * m
+            continue
+        samples[pos:pos + first_out + (first_out < k)] = s[:first_out + 1]
+        used = max(used, m)
+        if first_out < k:                                    # the solution's own growth
+            return s[first_out], samples[:pos + first_out + 1], used
+        x, pos, amplitude, stretch, outside = x_end, pos + k, reached, STRETCH, False
     return x, samples, used
 
 

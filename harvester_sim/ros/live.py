@@ -163,11 +163,13 @@ class LiveMarch:
         reduced, full, valid = {}, {}, n_steps
         for name, system in self.systems.items():
             try:
-                _, z, _ = march_stable(system, self.states[name], n_steps, dt, self._guards[name])
+                _, z, _ = march_stable(system, self.states[name], n_steps, dt, self._guards[name],
+                                       bound=bound)
             except StabilityError as exc:
-                self.fault = (f"{name} cannot be marched at tau = {self.tau:.2f}: {exc}; the "
-                              "march is stopped, ~/reset restarts it")
                 z, valid = np.zeros((0, system.n)), 0
+                self.fault = (f"{name} cannot be marched on from tau = {self.tau:.2f}: {exc}"
+                              f"{self._own_growth(name)}; the march is stopped, ~/reset "
+                              "restarts it")
             x = system.reconstruct(z)
             with np.errstate(invalid="ignore"):
                 bad = ~np.all(np.abs(x) <= bound, axis=1)     # NaN compares False: bad too
@@ -176,7 +178,8 @@ class LiveMarch:
                 why = ("is not finite" if not np.all(np.isfinite(x[valid]))
                        else f"exceeds divergence_bound = {bound:g}")
                 self.fault = (f"{name} state diverged at tau = {self.tau + dt * (valid + 1):.2f} "
-                              f"(it {why}); the march is stopped, ~/reset restarts it")
+                              f"(it {why}){self._own_growth(name)}; the march is stopped, "
+                              "~/reset restarts it")
             reduced[name], full[name] = z, x
         k = np.arange(1, valid + 1)
         chunk = Chunk(tau=self.tau + dt * k, sim_time=self.sim_time + self.step_seconds * k,
@@ -189,6 +192,11 @@ class LiveMarch:
             self.tau, self.sim_time = float(chunk.tau[-1]), float(chunk.sim_time[-1])
             self.steps += valid
         return chunk
+
+    def _own_growth(self, name: str) -> str:
+        """Why a divergence is the model's own, not the step's (the step is guarded)."""
+        return (f"; every step was inside Heun's stability region, so the growth is the "
+                f"model's own (max Re eig of its linear part: {self.flutter_margin(name):+.3g})")
 
     # -- running limit-cycle estimate --------------------------------------------
     def _clear_history(self) -> None:

@@ -1,8 +1,11 @@
-"""lco: limit cycles by the block march or by shooting, NFOM or NROM (issues 3, 4, 8).
+"""lco: limit cycles by the block march or by shooting, NFOM or NROM.
 
 The NROM (``--model nrom``, harvester_sim.reduction.nrom) and shooting
 (``--method shooting``, harvester_sim.orbits.lco_shooting) are imported only when asked
 for; ``--compare`` adds the NROM's per-cent errors against the NFOM at the same point.
+The march stays inside Heun's stability region (sub-steps where --dt is outside it, the
+``substeps`` key); ``--strict-paper`` refuses such a --dt instead. A status that
+contradicts the linear growth rate carries a ``warning``, printed under the table.
 """
 from __future__ import annotations
 
@@ -24,11 +27,14 @@ def add_march_arguments(parser) -> None:
                         help="relative change of the block max |alpha| for convergence")
     parser.add_argument("--max-blocks", type=int, default=40, help="cap on the blocks")
     parser.add_argument("--floor", type=float, default=1e-9, help="decay floor on |alpha|")
+    parser.add_argument("--strict-paper", action="store_true",
+                        help="Heun at exactly --dt, as the paper marched: refuse (exit 2) where "
+                             "--dt is outside Heun's stability region instead of sub-stepping")
 
 
 def march_options(args) -> dict:
     return {"dt": args.dt, "block_steps": args.block_steps, "tol": args.tol,
-            "max_blocks": args.max_blocks, "floor": args.floor}
+            "max_blocks": args.max_blocks, "floor": args.floor, "strict": args.strict_paper}
 
 
 def register(sub) -> None:
@@ -65,7 +71,7 @@ def _solve(args, systems) -> list[dict]:
     from ...march import find_lcos
     progress = Progress("lco") if len(systems) > 1 else None
     results = [r.as_dict() for r in find_lcos(systems, progress=progress, **march_options(args))]
-    # issue 8: where the march is unconverged or reads period-two, add the orbit analysis
+    # where the march is unconverged or reads period-two, add the orbit analysis
     from ...orbits import crosscheck
     for system, case in zip(systems, results):
         if case["status"] in ("unconverged", "period-two"):
@@ -116,5 +122,11 @@ def run_lco(args) -> int:
             if "errors" in c:
                 lines.append("       errors vs NFOM [%]: " + ", ".join(
                     f"{k} {fmt(v, '+.2f')}" for k, v in c["errors"].items()))
+            if (c.get("substeps") or 1) > 1:
+                lines.append(f"       marched with {c['substeps']} Heun sub-steps per --dt "
+                             "(outside Heun's stability region otherwise)")
+            for model, case in (("", c), ("NFOM: ", c.get("nfom") or {})):
+                if case.get("warning"):
+                    lines.append(f"       warning: {model}{case['warning']}")
         return "\n".join(lines)
     return emit(args, payload, text)
