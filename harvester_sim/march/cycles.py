@@ -4,10 +4,10 @@ A sampled maximum falls short of the true one by up to 1 - cos(pi/N) with N samp
 cycle (0.2 % at N = 50), and a linearly interpolated zero crossing is off by O(1/N^2) of a
 cycle, both depending on the phase of the samples. Here every zero crossing and every
 per-cycle extremum is refined by the interpolating polynomial through the samples around
-it (Lagrange, on the samples' own times, so irregular spacing is fine): 6 samples around a
-crossing (degree 5), 7 around an extremum (degree 6). A smooth response sampled at
-N >= 16 a cycle then gives its crossings and peaks to about 1e-4 (a sinusoid: 1e-6)
-whatever the rate and the phase of the samples.
+it (Lagrange, on the samples' own times, so irregular spacing is fine): 8 samples around a
+crossing (degree 7), 9 around an extremum (degree 8). A smooth response sampled at
+N >= 16 a cycle (harmonics of a few per cent) then gives its cycle lengths and peaks to
+about 1e-4 (a sinusoid: 1e-7) whatever the rate and the phase of the samples.
 
 The one settled / period-two rule of the package (:func:`classify`; the live march, the
 log comparison and the period-two flag of the block march all use it) reads per-cycle
@@ -31,8 +31,8 @@ SETTLE_TOL = 1e-3
 """The paper's 0.1 % criterion."""
 SETTLE_CYCLES = 6
 """Whole cycles the rule reads (three of each parity for the period-two test)."""
-CROSSING_POINTS = 6
-EXTREMUM_POINTS = 7
+CROSSING_POINTS = 8
+EXTREMUM_POINTS = 9
 _NEWTON = 12
 
 
@@ -69,7 +69,7 @@ def _derivative(c: np.ndarray) -> np.ndarray:
 def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np.ndarray:
     """Times where ``y`` crosses zero upwards (y[i] < 0 <= y[i+1]).
 
-    Refined by the degree-5 interpolant through the six samples around each crossing;
+    Refined by the degree-7 interpolant through the eight samples around each crossing;
     ``refine=False``: linear interpolation between the two samples (the paper's).
     """
     t = np.asarray(t, dtype=float)
@@ -88,7 +88,7 @@ def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np
 
 def refined_maxima(t: np.ndarray, y: np.ndarray, anchors: np.ndarray) -> np.ndarray:
     """The maximum of ``y`` near each sample index in ``anchors`` (a sample larger than
-    its neighbours): the largest value of the degree-6 interpolant through the seven
+    its neighbours): the largest value of the degree-8 interpolant through the nine
     samples around it, within one sample spacing of the anchor."""
     anchors = np.asarray(anchors, dtype=np.int64)
     if anchors.size == 0 or t.size < 3:

@@ -35,35 +35,39 @@ from .cycles import (SETTLE_CYCLES, SETTLE_TOL, alternates, classify, cycle_peak
 
 PERIOD_TWO_TOL = SETTLE_TOL
 """Relative gap between the even and odd cycles above which a cycle is period-two."""
-MAX_HARMONICS = 24
+MAX_HARMONICS = 16
 _AMPLITUDE_COLUMNS = (XI, ALPHA, DELTA, V)
+
+
+def _fourier_basis(theta: np.ndarray, harmonics: int) -> np.ndarray:
+    """[1, cos k theta, sin k theta] for k = 1..harmonics (powers of e^{i theta})."""
+    powers = np.cumprod(np.repeat(np.exp(1j * theta)[:, None], harmonics, axis=1), axis=1)
+    return np.hstack([np.ones((theta.size, 1)), powers.real, powers.imag])
 
 
 def fourier_extrema(t: np.ndarray, x: np.ndarray, start: float, period: float,
                     periods: int) -> np.ndarray:
     """max |.| of each column of ``x`` from a least-squares Fourier series of ``period``
     over the samples in [start, start + periods * period], with the harmonics that the
-    fewest samples a period can carry without aliasing (at most MAX_HARMONICS)."""
-    inside = (t >= start) & (t <= start + periods * period)
-    theta = 2.0 * np.pi * (t[inside] - start) / period
-    harmonics = int(min(MAX_HARMONICS, (inside.sum() / periods - 1) // 2))
-    k = np.arange(1, harmonics + 1)
-    design = np.hstack([np.ones((theta.size, 1)), np.cos(np.outer(theta, k)),
-                        np.sin(np.outer(theta, k))])
-    coef = np.linalg.lstsq(design, x[inside], rcond=None)[0]
-    grid = np.linspace(0.0, 2.0 * np.pi, 64 * max(harmonics, 1) + 1)[:-1]
-    basis = np.hstack([np.ones((grid.size, 1)), np.cos(np.outer(grid, k)),
-                       np.sin(np.outer(grid, k))])
-    values = basis @ coef
+    fewest samples a period can carry without aliasing (at most MAX_HARMONICS; beyond
+    8 MAX_HARMONICS samples a period, every k-th sample is enough)."""
+    inside = np.flatnonzero((t >= start) & (t <= start + periods * period))
+    per_period = inside.size / periods
+    inside = inside[::max(1, int(per_period // (8 * MAX_HARMONICS)))]
+    harmonics = int(max(min(MAX_HARMONICS, (inside.size / periods - 1) // 2), 1))
+    design = _fourier_basis(2.0 * np.pi * (t[inside] - start) / period, harmonics)
+    # normal equations, well conditioned with >= 2 K + 1 phases a period; einsum, not a
+    # threaded BLAS product, which stalls on a loaded machine for these thin matrices
+    gram = np.einsum("ij,ik->jk", design, design)
+    coef = np.linalg.solve(gram, np.einsum("ij,ik->jk", design, x[inside]))
+    grid = np.linspace(0.0, 2.0 * np.pi, 64 * harmonics + 1)[:-1]
+    values = np.abs(_fourier_basis(grid, harmonics) @ coef)
     # refine the largest |value| on the grid by the parabola through it and its neighbours
-    out = np.empty(x.shape[1])
-    for j in range(x.shape[1]):
-        y = np.abs(values[:, j])
-        i = int(np.argmax(y))
-        y0, y1, y2 = y[i - 1], y[i], y[(i + 1) % y.size]
-        curv = y0 - 2 * y1 + y2
-        out[j] = y1 - 0.125 * (y2 - y0) ** 2 / curv if curv < 0 else y1
-    return out
+    i = np.argmax(values, axis=0)
+    cols = np.arange(x.shape[1])
+    y0, y1, y2 = values[i - 1, cols], values[i, cols], values[(i + 1) % grid.size, cols]
+    curv = y0 - 2 * y1 + y2
+    return np.where(curv < 0, y1 - 0.125 * (y2 - y0) ** 2 / np.where(curv < 0, curv, -1.0), y1)
 
 
 def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mounting: str,
