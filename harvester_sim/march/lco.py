@@ -5,7 +5,9 @@ recording the largest pitch amplitude max|alpha| (alpha of the reconstructed ful
 After each block a case is
 
 * decayed when max|alpha| < ``floor``, or when A is stable (max Re eig < 0; A_r for a
-  reduced model) and the block maximum fell;
+  reduced model) and the block maximum fell, and fell as A decays (to at most
+  DECAY_SLACK x exp(max Re eig x block) of the last: every decay of the paper's cases,
+  but not the fall from a transient onto a cycle beside a stable rest state);
 * converged when it changed by less than ``tol`` (relative) from the previous block;
 * unconverged when it reaches ``max_blocks`` undecided (reported with its growth rate).
 
@@ -44,6 +46,8 @@ LCO_KEYS = ("status", "alpha_deg", "xi", "delta_deg", "v", "period", "omega", "m
             "mean_power_ref", "growth_rate", "blocks")
 _MEASURED = LCO_KEYS[1:9]
 _RECORD_CHUNK = 8  # cases re-marched with recording at once (20000 x 15 x 8 B each)
+DECAY_SLACK = 10.0
+"""A block maximum falling to more than this x A's slowest decay over a block is not a decay."""
 PAPER_MEASURE_STEPS = 400
 """A block recorded at fewer steps a cycle than this is measured refined (measure_cycle's
 ``refine``), not by its largest sample (the paper's, exact to 1 - cos(pi / steps))."""
@@ -186,7 +190,10 @@ def find_lcos(systems: list[PolynomialSystem], x0=None, *, dt: float = 0.05,
         status = np.full(active.size, "", dtype=object)
         if block > 1:
             status[np.abs(peaks - prev) < tol * prev] = "converged"
-            status[(growth[active] < 0.0) & (peaks < prev)] = "decayed"
+            # falling as a stable A decays it, not merely falling (onto a cycle beside a
+            # stable rest state, say): x DECAY_SLACK its slowest mode's decay over a block
+            linear = np.exp(growth[active] * block_steps * dt) * DECAY_SLACK
+            status[(growth[active] < 0.0) & (peaks < prev) & (peaks <= linear * prev)] = "decayed"
         status[peaks < floor] = "decayed"
         status[[i for i, c in enumerate(active) if c in failed]] = "diverged"
         if block == max_blocks:

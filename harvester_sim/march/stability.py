@@ -4,19 +4,25 @@ Heun's step multiplies a mode x' = lambda x by R(z) = 1 + z + z^2 / 2, z = lambd
 decaying mode stays decaying only where |R(z)| <= 1, Heun's stability region. The rule:
 
 * the step h is checked against the spectrum of the linear part A and of the Jacobian at
-  the current amplitude, A + g diag(s'(Y)) p with Y the largest |spring coordinate| reached
-  (for the cubic pitch spring s(alpha) = (1/U*)^2 beta_alpha alpha^3, the local stiffness
-  3 (1/U*)^2 beta_alpha Y^2 joins the linear one);
+  the current amplitude, A + g diag(s'(Y)) p with Y = GROWTH x the largest |spring
+  coordinate| reached (for the cubic pitch spring s(alpha) = (1/U*)^2 beta_alpha alpha^3,
+  the local stiffness 3 (1/U*)^2 beta_alpha Y^2 joins the linear one);
 * every eigenvalue with Re lambda < 0 needs |R(lambda h)| <= 1. Along the ray
   z = u e^{i theta} the region ends at the one positive root u* of
   u^3 / 4 + s u^2 + 2 s^2 u + 2 s = 0, s = cos theta = Re lambda / |lambda|, so
-  h <= u*(s) / |lambda| (a real eigenvalue: h <= 2 / |lambda|);
+  h <= SAFETY u*(s) / |lambda| (a real eigenvalue: h <= 2 SAFETY / |lambda|);
+* an oscillating eigenvalue (|Im lambda| > |Re lambda|) needs its decay rate right:
+  Heun's amplification adds |lambda|^4 h^3 / 8 to it, which may be DAMPING_TOL of
+  |Re lambda| or DAMPING_FLOOR per unit tau, whichever is larger. Near the imaginary
+  axis the region's edge is where that error equals |Re lambda| itself: a lightly damped
+  stiff oscillation (the pitch at large amplitude and small U*) needs this, not just the
+  region, for its limit cycle to come out right;
 * an eigenvalue with Re lambda >= 0 (a growing mode: no step can make it decay) needs
   |lambda| h <= 1, where Heun's growth is within |z|^3 / 6 of the exact one;
-* the largest step allowed by every eigenvalue, times SAFETY, is the stable step h*. An
-  output step dt <= h* is marched as it is (m = 1: the paper's march at dtau = 0.05 in
-  every case of the paper); a larger one as m = ceil(dt / h*) sub-steps of dt / m, so the
-  output grid stays the requested one.
+* the largest step allowed by every eigenvalue is h*. An output step dt <= h* is marched
+  as it is (m = 1: the paper's march at dtau = 0.05 in every case of the paper); a larger
+  one as m = ceil(dt / h*) sub-steps of dt / m, so the output grid stays the requested
+  one.
 
 :class:`StepGuard` keeps m in step with the amplitude during a march (a new Jacobian only
 when the amplitude leaves the band it was evaluated for); :func:`march_stable` marches
@@ -33,7 +39,12 @@ import numpy as np
 from ..model.system import ALPHA, PolynomialSystem
 
 SAFETY = 0.9
-"""Fraction of the largest stable step the march uses."""
+"""Fraction of the region's largest stable step the march uses."""
+DAMPING_TOL = 0.05
+"""An oscillating mode's decay rate may be off by this fraction (Heun's error |lambda|^4 h^3 / 8)."""
+DAMPING_FLOOR = 1e-5
+"""... or by this much per unit tau, whichever is larger (the paper's march at dtau = 0.05
+errs by 6e-6 on its flap mode)."""
 MAX_SUBSTEPS = 100_000
 """More sub-steps than this per output step is refused (a step that cannot be made stable)."""
 GROWTH = 1.5
@@ -43,11 +54,16 @@ DIVERGED = 1e6
 STRETCH = 1000
 """Output steps marched between two checks of the amplitude (so m follows it)."""
 _BAND = 4.0      # re-evaluated when the amplitude falls below 1 / _BAND of that amplitude
+MEMORY_TAU = 100.0
+"""tau over which the guard forgets an amplitude (about a flutter cycle)."""
 
 
 class StabilityError(ValueError):
     """The requested step is outside Heun's stability region and may not be sub-stepped
-    (or would need more than MAX_SUBSTEPS sub-steps)."""
+    (or would need more than MAX_SUBSTEPS sub-steps). ``samples``: the output steps
+    marched before it, when raised by :func:`march_stable`."""
+
+    samples = None
 
 
 def amplification(z):
@@ -69,17 +85,41 @@ def _boundary(s: np.ndarray) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def step_limits(eigenvalues: np.ndarray) -> np.ndarray:
-    """The largest step each eigenvalue allows (module doc); inf for lambda = 0."""
+def region_steps(eigenvalues: np.ndarray) -> np.ndarray:
+    """For each decaying eigenvalue the largest h with |R(lambda h)| <= 1 (the edge of
+    Heun's region along its ray); inf for the others."""
     lam = np.asarray(eigenvalues, dtype=complex).ravel()
     size = np.abs(lam)
     out = np.full(lam.size, np.inf)
-    nonzero = size > 0
-    decaying = nonzero & (lam.real < 0)
-    growing = nonzero & ~decaying
+    decaying = (size > 0) & (lam.real < 0)
     out[decaying] = _boundary(lam.real[decaying] / size[decaying]) / size[decaying]
-    out[growing] = 1.0 / size[growing]
     return out
+
+
+def _limits(eigenvalues):
+    """(largest allowed step, why) per eigenvalue: "region", "damping" or "growth"."""
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    size = np.abs(lam)
+    limit = SAFETY * region_steps(lam)
+    why = np.full(lam.size, "region", dtype=object)
+    growing = (size > 0) & (lam.real >= 0)
+    limit[growing], why[growing] = 1.0 / size[growing], "growth"
+    osc = (size > 0) & (np.abs(lam.imag) > np.abs(lam.real))
+    rate = np.maximum(DAMPING_TOL * np.abs(lam.real[osc]), DAMPING_FLOOR)
+    h = (8.0 * rate / size[osc] ** 4) ** (1.0 / 3.0)
+    # near the imaginary axis the floor may allow a slight anti-damping (<= DAMPING_FLOOR)
+    floor = rate > DAMPING_TOL * np.abs(lam.real[osc])
+    sub = np.where(floor, h, np.minimum(limit[osc], h))
+    why_osc = np.where(sub < limit[osc], "damping", why[osc])
+    why_osc[floor] = "damping"
+    limit[osc], why[osc] = sub, why_osc
+    return limit, why
+
+
+def step_limits(eigenvalues: np.ndarray) -> np.ndarray:
+    """The largest step each eigenvalue allows by the rule of the module doc (inf for
+    lambda = 0)."""
+    return _limits(eigenvalues)[0]
 
 
 def spring_amplitude(system: PolynomialSystem, states: np.ndarray) -> np.ndarray:
@@ -96,12 +136,17 @@ def local_jacobian(system: PolynomialSystem, amplitude) -> np.ndarray:
 
 
 def substeps_for(step_limit: float, dt: float) -> int:
-    """Sub-steps of one output step dt for the stable step ``step_limit`` (before SAFETY)."""
-    stable = SAFETY * step_limit
+    """Sub-steps of one output step dt for the largest allowed step ``step_limit``."""
+    stable = step_limit
     if dt <= stable:
         return 1
     return int(math.ceil(dt / stable * (1 - 1e-12))) if stable * MAX_SUBSTEPS >= dt \
         else MAX_SUBSTEPS + 1
+
+
+_WHY = {"region": "outside Heun's stability region |1 + z + z^2/2| <= 1 for",
+        "damping": "too coarse for the damping (Heun's error |z|^4 / 8 h) of",
+        "growth": "too coarse (|z| > 1) for the growing mode"}
 
 
 def describe(system: PolynomialSystem, dt: float, amplitude=0.0) -> str:
@@ -109,34 +154,44 @@ def describe(system: PolynomialSystem, dt: float, amplitude=0.0) -> str:
     parts = [("the linear part A", np.linalg.eigvals(system.a))]
     y = np.broadcast_to(np.asarray(amplitude, dtype=float), (system.p.shape[0],))
     if np.any(y > 0):
-        parts.append((f"the Jacobian at the spring amplitude {float(y.max()):.4g}",
-                      np.linalg.eigvals(local_jacobian(system, y))))
+        jac = local_jacobian(system, y)
+        if np.all(np.isfinite(jac)):
+            parts.append((f"the Jacobian at the spring amplitude {float(y.max()):.4g}",
+                          np.linalg.eigvals(jac)))
     worst = None
     for what, lam in parts:
-        limits = step_limits(lam)
+        limits, why = _limits(lam)
         i = int(np.argmin(limits))
         if worst is None or limits[i] < worst[0]:
-            worst = (limits[i], what, lam[i])
-    limit, what, lam = worst
+            worst = (limits[i], why[i], what, lam[i])
+    limit, why, what, lam = worst
     m = substeps_for(limit, dt)
     if m == 1:
         return ""
     case = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
                      for k, v in system.info.items() if k in ("model", "u_star", "mounting",
                                                               "chi", "r"))
-    return (f"dtau = {dt:g} is outside Heun's stability region |1 + z + z^2/2| <= 1 "
-            f"({case}): the eigenvalue {lam.real:.4g}{lam.imag:+.4g}i of {what} allows "
-            f"steps up to {limit:.4g}; a stable march needs {m} sub-steps of dtau/{m}")
+    return (f"dtau = {dt:g} is {_WHY[why]} the eigenvalue {lam.real:.4g}{lam.imag:+.4g}i of "
+            f"{what} ({case}): steps up to {limit:.4g} are allowed, a march needs {m} "
+            f"sub-steps of dtau/{m}")
 
 
 class StepGuard:
     """The sub-steps per output step ``dt`` of one system's march, kept up to date with
-    the amplitude (module doc). ``strict``: never sub-step; raise StabilityError instead."""
+    the amplitude (module doc). ``strict``: never sub-step; raise StabilityError instead.
+
+    The amplitude it answers for is the largest reached, forgotten over MEMORY_TAU (so
+    m follows a decay without flickering over a cycle); ``fastest`` is the largest
+    |Im lambda| of the spectra the current m was chosen for."""
 
     def __init__(self, system: PolynomialSystem, dt: float, *, strict: bool = False):
         self.system, self.dt, self.strict = system, float(dt), strict
-        self.linear_limit = float(step_limits(np.linalg.eigvals(system.a)).min())
+        lam = np.linalg.eigvals(system.a)
+        self.linear_limit = float(step_limits(lam).min())
+        self.linear_fastest = float(np.abs(lam.imag).max())
+        self.fastest = self.linear_fastest
         self.bound = np.zeros(system.p.shape[0])      # amplitudes the current m covers
+        self.recent = np.zeros(system.p.shape[0])     # the amplitude remembered
         self.m = self._check(substeps_for(self.linear_limit, self.dt), self.bound)
 
     def _check(self, m: int, amplitude) -> int:
@@ -148,20 +203,40 @@ class StepGuard:
                                  + f", more than {MAX_SUBSTEPS}: refused")
         return m
 
-    def substeps(self, amplitude) -> int:
-        """Sub-steps needed at spring amplitudes ``amplitude`` (k,) (or a scalar for all)."""
+    def _spectrum(self, y):
+        """(largest allowed step, fastest |Im lambda|) at spring amplitudes ``y``."""
+        if np.any(y > 0) and np.any(self.system.coeffs):
+            jac = local_jacobian(self.system, y)
+            lam = np.linalg.eigvals(jac) if np.all(np.isfinite(jac)) else np.array([np.inf])
+            return (min(self.linear_limit, float(step_limits(lam).min())),
+                    max(self.linear_fastest, float(np.abs(lam.imag[np.isfinite(lam)]).max(
+                        initial=0.0))))
+        return self.linear_limit, self.linear_fastest
+
+    def _amplitude(self, amplitude) -> np.ndarray:
         y = np.broadcast_to(np.asarray(amplitude, dtype=float), self.bound.shape)
         if not np.all(np.isfinite(y)):
             raise StabilityError(f"the state is not finite (dtau = {self.dt:g}, "
                                  f"{self.m} sub-steps)")
+        return y
+
+    def needed(self, amplitude) -> int:
+        """Sub-steps amplitudes ``amplitude`` need (the guard's state unchanged; may
+        exceed MAX_SUBSTEPS)."""
+        y = self._amplitude(amplitude)
+        if np.all(y <= self.bound):
+            return self.m
+        return substeps_for(self._spectrum(GROWTH * y)[0], self.dt)
+
+    def substeps(self, amplitude, span: float = 0.0) -> int:
+        """Sub-steps for spring amplitudes ``amplitude`` (k,) (or a scalar for all) reached
+        over the last ``span`` of tau; the remembered amplitude fades over MEMORY_TAU."""
+        y = self._amplitude(amplitude)
+        self.recent = np.maximum(y, self.recent * math.exp(-span / MEMORY_TAU))
+        y = self.recent
         if np.any(y > self.bound) or np.all(y * _BAND < self.bound):
             bound = GROWTH * y
-            if np.any(bound > 0) and np.any(self.system.coeffs):
-                jac = local_jacobian(self.system, bound)
-                lam = np.linalg.eigvals(jac) if np.all(np.isfinite(jac)) else np.array([np.inf])
-                limit = min(self.linear_limit, float(step_limits(lam).min()))
-            else:
-                limit = self.linear_limit
+            limit, self.fastest = self._spectrum(bound)
             self.m = self._check(substeps_for(limit, self.dt), bound)
             self.bound = bound
         return self.m
@@ -174,8 +249,9 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
 
     Returns ``(x_end, samples (k, n) after every output step, the largest m used)``,
     checking the amplitude every STRETCH output steps. A stretch whose amplitude needs
-    more sub-steps than it was marched with is marched again from its start with the m
-    its amplitude needs, in shorter stretches. A full state beyond ``bound`` (or not
+    more sub-steps than it was marched with is marched again from its start, shorter,
+    with the m for up to _BAND x the amplitude before it (the amplitude a too coarse
+    step reached is no measure of the true one). A full state beyond ``bound`` (or not
     finite) with every step inside the region is the solution's own growth: confirmed by
     a march at twice the sub-steps, the march stops there, the offending state being the
     last of the k < n_steps samples. StabilityError when the amplitude needs more than
@@ -186,28 +262,39 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
     guard = guard or StepGuard(system, dt)
     x = np.array(x0, dtype=float)
     samples = np.empty((n_steps, system.n))
-    amplitude = spring_amplitude(system, x)
+    start = spring_amplitude(system, x)
     pos, stretch, used, least, outside = 0, STRETCH, 1, 1, False
     while pos < n_steps:
         k = min(stretch, n_steps - pos)
-        m = max(guard.substeps(amplitude), least)
+        try:
+            m = max(guard.substeps(start), guard._check(least, start))
+        except StabilityError as exc:
+            exc.samples = samples[:pos]
+            raise
         with np.errstate(over="ignore", invalid="ignore"):
             x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend)
             out = ~np.all(np.abs(system.reconstruct(s)) <= bound, axis=1)   # NaN: out too
         first_out = int(np.argmax(out)) if out.any() else k
-        reached = spring_amplitude(system, s[:first_out])
-        if guard.substeps(np.maximum(reached, amplitude)) > m:
-            amplitude = np.maximum(reached, amplitude)       # too few sub-steps: again,
-            stretch = max(1, k // 4)                         # shorter, with more
+        reached = np.maximum(spring_amplitude(system, s[:first_out]), start)
+        if guard.needed(reached) > m:                        # too few sub-steps: again,
+            grown = np.minimum(reached, np.maximum(guard.recent, start) * _BAND)
+            if k == 1:                                       # one step: more sub-steps
+                least = max(least, guard.needed(grown), 2 * m)
+            elif guard.needed(grown) <= MAX_SUBSTEPS:        # shorter, and more if it can
+                least = max(least, guard.needed(grown))
+            stretch = max(1, k // 4)
             continue
         if first_out < k and not outside:                   # confirm at twice the sub-steps
             outside, least = True, 2 * m
             continue
         samples[pos:pos + first_out + (first_out < k)] = s[:first_out + 1]
         used = max(used, m)
+        guard.substeps(reached, span=k * dt)
         if first_out < k:                                    # the solution's own growth
             return s[first_out], samples[:pos + first_out + 1], used
-        x, pos, amplitude, stretch, outside = x_end, pos + k, reached, STRETCH, False
+        x, pos, start, stretch, outside = x_end, pos + k, spring_amplitude(system, x_end), \
+            STRETCH, False
+        least = 1
     return x, samples, used
 
 

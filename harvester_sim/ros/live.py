@@ -20,7 +20,9 @@ with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t)
 
 The running limit-cycle estimate (:meth:`LiveMarch.lco`) applies the package's one rule
 (:func:`harvester_sim.march.measure.settled_cycle`, the same as the log comparison) to the
-last HISTORY_TAU of the march, kept every HISTORY_SPACING.
+recent history of the march: the last HISTORY_TAU (or HISTORY_CYCLES of the cycle last
+measured, where that is shorter), kept at HISTORY_SAMPLES states a period of the fastest
+oscillation in the spectra the step guard last used (every output step, when faster).
 """
 from __future__ import annotations
 
@@ -40,8 +42,10 @@ REBUILD_KEYS = ("u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref")
 HISTORY_TAU = 1.5 * WINDOW_TAU
 """Length (in tau) of the history the running limit-cycle estimate reads: the paper's
 measurement block (1000 tau, ~13 cycles at U* = 7) and the cycles before it."""
-HISTORY_SPACING = 0.25
-"""tau between two remembered states (about 300 a cycle at U* = 7)."""
+HISTORY_CYCLES = 40
+"""... or this many cycles, where that is shorter (a fast cycle: 1 tau at U* = 1)."""
+HISTORY_SAMPLES = 32
+"""States remembered a period of the fastest mode (every output step, when it is faster)."""
 
 
 def build_systems(config: dict) -> dict[str, PolynomialSystem]:
@@ -166,8 +170,10 @@ class LiveMarch:
                 _, z, _ = march_stable(system, self.states[name], n_steps, dt, self._guards[name],
                                        bound=bound)
             except StabilityError as exc:
-                z, valid = np.zeros((0, system.n)), 0
-                self.fault = (f"{name} cannot be marched on from tau = {self.tau:.2f}: {exc}"
+                z = exc.samples if exc.samples is not None else np.zeros((0, system.n))
+                valid = min(valid, z.shape[0])
+                self.fault = (f"{name} cannot be marched on from tau = "
+                              f"{self.tau + dt * z.shape[0]:.2f}: {exc}"
                               f"{self._own_growth(name)}; the march is stopped, ~/reset "
                               "restarts it")
             x = system.reconstruct(z)
@@ -201,31 +207,44 @@ class LiveMarch:
     # -- running limit-cycle estimate --------------------------------------------
     def _clear_history(self) -> None:
         self._history = collections.deque()
+        self._period = None                      # of the cycle last measured
+
+    def _horizon(self) -> float:
+        """tau of history kept."""
+        return HISTORY_TAU if self._period is None else min(HISTORY_TAU,
+                                                            HISTORY_CYCLES * self._period)
 
     def _remember(self, chunk: Chunk) -> None:
-        """Keep every state whose global step count is a multiple of the spacing."""
-        stride = max(1, int(round(HISTORY_SPACING / self.config["dt"])))
+        """Keep every state whose global step count is a multiple of the stride."""
+        fastest = max(guard.fastest for guard in self._guards.values())
+        spacing = 2 * np.pi / fastest / HISTORY_SAMPLES if fastest > 0 else HISTORY_TAU
+        stride = max(1, int(spacing / self.config["dt"]))
         first = (-self.steps - 1) % stride           # chunk row of the next multiple
         rows = slice(first, len(chunk), stride)
         if rows.start < len(chunk):
             self._history.append((chunk.tau[rows], {n: x[rows] for n, x in chunk.full.items()}))
         end = float(chunk.tau[-1])
-        while self._history and self._history[0][0][-1] < end - HISTORY_TAU:
+        while self._history and self._history[0][0][-1] < end - self._horizon():
             self._history.popleft()
 
     def lco(self, name: str) -> dict | None:
         """The running estimate of model ``name``: :func:`~harvester_sim.march.measure.
         settled_cycle` on the history (the settled tail, else the last cycles), with
-        ``status``, ``settled`` and ``period_two``. None before one whole cycle (unless
-        decayed)."""
+        ``status``, ``settled`` and ``period_two``; a response below the decay floor is
+        "decayed" only where the rest state is stable (else "growing"). None before one
+        whole cycle (unless decayed)."""
         if not self._history:
             return None
         t = np.concatenate([tau for tau, _ in self._history])
         x = np.concatenate([full[name] for _, full in self._history])
-        keep = t >= self.tau - HISTORY_TAU
+        keep = t >= self.tau - self._horizon()
         case = {k: self.config[k] for k in ("chi", "r", "mounting")}
         found = settled_cycle(t[keep], x[keep], **case)
+        if found["measure"] is not None and found["measure"]["period"]:
+            self._period = found["measure"]["period"]
         status = found["status"]
+        if status == "decayed" and self.flutter_margin(name) >= 0:
+            status = "growing"              # at rest, but the rest state is unstable
         flags = {"status": status, "settled": status == "settled",
                  "period_two": status == "period-two"}
         return None if found["measure"] is None else {**found["measure"], **flags}
