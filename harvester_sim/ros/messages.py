@@ -86,12 +86,14 @@ LCO_KEYS = ("alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power"
 
 def lco(estimate: dict | None, case: dict, hardware_id: str = "") -> DiagnosticStatus:
     """The running limit-cycle estimate: amplitudes, period, omega (per unit tau), mean
-    power, settled; ``case`` (u_star, chi, r, mounting, tau) says what it belongs to."""
+    power, settled, status (settled, period-two, growing, decaying, decayed, unsettled);
+    ``case`` (u_star, chi, r, mounting, tau) says what it belongs to."""
     if estimate is None:
         return status("lco", "warn", "no whole cycle yet", {"settled": False, **case}, hardware_id)
     values = {k: float(estimate[k]) for k in LCO_KEYS if estimate.get(k) is not None}
     values["settled"] = bool(estimate["settled"])
-    level, text = ("ok", "settled") if estimate["settled"] else ("warn", "not settled")
+    values["status"] = estimate.get("status", "settled" if estimate["settled"] else "unsettled")
+    level, text = ("ok", "settled") if estimate["settled"] else ("warn", values["status"])
     return status("lco", level, text, {**values, **case}, hardware_id)
 
 

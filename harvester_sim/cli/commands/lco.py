@@ -123,8 +123,8 @@ def run_lco(args) -> int:
                 lines.append("       errors vs NFOM [%]: " + ", ".join(
                     f"{k} {fmt(v, '+.2f')}" for k, v in c["errors"].items()))
             if (c.get("substeps") or 1) > 1:
-                lines.append(f"       marched with {c['substeps']} Heun sub-steps per --dt "
-                             "(outside Heun's stability region otherwise)")
+                lines.append(f"       marched with up to {c['substeps']} Heun sub-steps per --dt "
+                             "(the step rule: README, 'The march and its step')")
             for model, case in (("", c), ("NFOM: ", c.get("nfom") or {})):
                 if case.get("warning"):
                     lines.append(f"       warning: {model}{case['warning']}")
