@@ -158,3 +158,43 @@ def latest_status(diagnostics: list, name: str):
             if status.name == name:
                 return status
     return None
+
+
+def lco_reached(lco: list, u_star: float, tau: float):
+    """A predicate for Probe.spin_until: the newest recorded lco estimate is of U* =
+    ``u_star`` at tau >= ``tau`` (its KeyValues, else None)."""
+    def check():
+        if lco:
+            v = values(lco[-1][1])
+            if float(v["u_star"]) == u_star and float(v["tau"]) >= tau:
+                return v
+        return None
+    return check
+
+
+def run_schedule(env: dict, cwd: Path, params: dict, schedule, log_path: Path,
+                 timeout: float = 240.0) -> None:
+    """Start the node with ``params`` logging to ``log_path``, follow ``schedule``
+    [(u_star, tau_span)]: each U* after the first set over ROS once the one before ran
+    tau_span (from its first lco estimate), then stop the node (exit status 0)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    node = NodeProcess(env, {**params, "log_path": str(log_path)}, cwd)
+    probe = None
+    try:
+        node.wait_started()
+        probe = Probe(env)
+        topic = "/nfom/lco" if params.get("model") == "both" else "/lco"
+        lco = probe.record(DiagnosticStatus, topic)
+        client = probe.parameters()
+        for k, (u_star, tau_span) in enumerate(schedule):
+            if k:
+                assert probe.set(client, u_star=u_star)[0].successful
+            start = float(probe.spin_until(lco_reached(lco, u_star, 0.0), timeout,
+                                           f"U* = {u_star}")["tau"])
+            probe.spin_until(lco_reached(lco, u_star, start + tau_span), timeout,
+                             f"{tau_span} tau at U* = {u_star}")
+    finally:
+        if probe is not None:
+            probe.close()
+        assert node.stop() == 0, node.output

@@ -161,43 +161,15 @@ def test_bad_input_is_one_line_and_exit_2(short_log, tmp_path, capsys):
 def test_node_run_through_three_speeds_compares_like_tab_romfom(ros_env, tmp_path, capsys):
     """The sim node itself, `model: both`, U* = 6.8 -> 7.0 -> 7.5 set over ROS while it runs
     as fast as possible, its log compared offline (issue 6 acceptance)."""
-    from diagnostic_msgs.msg import DiagnosticStatus
-    from ros_harness import NodeProcess, Probe, values
+    from ros_harness import run_schedule
 
     path = tmp_path / "runs" / "both.mcap"
-    omega_alpha = 1.0                    # 1 tau = 1/U* s: sample_rate 70 Hz ~ every 2 steps
-    node = NodeProcess(ros_env, {"model": "both", "u_star": 6.8, "treatment": "reproject",
-                                 "real_time_factor": 0.0, "sample_rate": 70.0,
-                                 "omega_alpha": omega_alpha, "log_path": str(path)}, tmp_path)
-    probe = None
-    try:
-        node.wait_started()
-        probe = Probe(ros_env)
-        lco = probe.record(DiagnosticStatus, "/nfom/lco")
-        client = probe.parameters()
-
-        def reached(u_star, tau):
-            """The node reports U* = u_star at tau >= ``tau`` (its lco estimate)."""
-            def check():
-                if lco:
-                    v = values(lco[-1][1])
-                    if float(v["u_star"]) == u_star and float(v["tau"]) >= tau:
-                        return float(v["tau"])
-                return None
-            return check
-
-        # each segment runs at least tau_span from the first report of its U*
-        for u_star, tau_span, following in ((6.8, 3000.0, 7.0), (7.0, 2500.0, 7.5),
-                                            (7.5, 2500.0, None)):
-            start = probe.spin_until(reached(u_star, 0.0), 120, f"U* = {u_star}")
-            probe.spin_until(reached(u_star, start + tau_span), 300,
-                             f"tau = {start + tau_span:.0f} at U* = {u_star}")
-            if following is not None:
-                assert probe.set(client, u_star=following)[0].successful
-    finally:
-        if probe is not None:
-            probe.close()
-        assert node.stop() == 0, node.output
+    # omega_alpha 1: 1 tau = 1/U* s, so sample_rate 70 Hz is about every 2 steps; each
+    # segment runs at least tau_span from the first report of its U*
+    run_schedule(ros_env, tmp_path, {"model": "both", "u_star": 6.8, "treatment": "reproject",
+                                     "real_time_factor": 0.0, "sample_rate": 70.0,
+                                     "omega_alpha": 1.0},
+                 [(6.8, 3000.0), (7.0, 2500.0), (7.5, 2500.0)], path, timeout=300)
     code, out, _ = _cli(capsys, "compare", str(path), "--json")
     assert code == 0
     segments = json.loads(out)["segments"]

@@ -11,7 +11,7 @@ import json
 
 import pytest
 
-from ros_harness import NodeProcess, Probe, latest_status, values
+from ros_harness import NodeProcess, Probe, latest_status, lco_reached, run_schedule, values
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 pytest.importorskip("rclpy")
@@ -37,17 +37,6 @@ def _compare(path, capsys) -> list[dict]:
     return json.loads(out)["segments"]
 
 
-def _reached(lco: list, u_star: float, tau: float):
-    """The newest lco estimate of U* = u_star at tau >= ``tau``, else None."""
-    def check():
-        if lco:
-            v = values(lco[-1][1])
-            if float(v["u_star"]) == u_star and float(v["tau"]) >= tau:
-                return v
-        return None
-    return check
-
-
 def _assert_row(segment: dict) -> None:
     row = _row(segment["u_star"])
     assert segment["status"] == "settled", segment
@@ -57,28 +46,9 @@ def _assert_row(segment: dict) -> None:
                                                                   segment["errors"][q], printed)
 
 
-def _run(ros_env, tmp_path, params: dict, schedule, probe_timeout: float = 240.0):
-    """Start the node, follow ``schedule`` [(u_star, tau_span)] (each U* after the first
-    set over ROS once the previous one ran tau_span), stop it; the log path."""
+def _run(ros_env, tmp_path, params: dict, schedule):
     path = tmp_path / "runs" / "run.mcap"
-    node = NodeProcess(ros_env, {**params, "log_path": str(path)}, tmp_path)
-    probe = None
-    try:
-        node.wait_started()
-        probe = Probe(ros_env)
-        lco = probe.record(DiagnosticStatus, "/nfom/lco")
-        client = probe.parameters()
-        for k, (u_star, tau_span) in enumerate(schedule):
-            if k:
-                assert probe.set(client, u_star=u_star)[0].successful
-            start = float(probe.spin_until(_reached(lco, u_star, 0.0), probe_timeout,
-                                           f"U* = {u_star}")["tau"])
-            probe.spin_until(_reached(lco, u_star, start + tau_span), probe_timeout,
-                             f"{tau_span} tau at U* = {u_star}")
-    finally:
-        if probe is not None:
-            probe.close()
-        assert node.stop() == 0, node.output
+    run_schedule(ros_env, tmp_path, params, schedule, path)
     return path
 
 
@@ -123,12 +93,14 @@ def test_a_stiff_load_is_sub_stepped_by_the_node(ros_env, tmp_path):
         lco = probe.record(DiagnosticStatus, "/lco")
         diagnostics = probe.record(DiagnosticArray, "/diagnostics")
         client = probe.parameters()
-        start = float(probe.spin_until(_reached(lco, 7.3, 0.0), 60, "the first lco")["tau"])
+        start = float(probe.spin_until(lco_reached(lco, 7.3, 0.0), 60, "the first lco")["tau"])
         assert probe.set(client, r=0.001)[0].successful
-        est = probe.spin_until(
-            lambda: (lambda v: v if v and v.get("settled") == "true" and v["r"] == "0.001"
-                     and float(v["tau"]) > start + 3000 else None)(
-                values(lco[-1][1]) if lco else None), 240, "a settled cycle at r = 0.001")
+
+        def settled_stiff():
+            v = values(lco[-1][1])
+            return v if (v["settled"] == "true" and v["r"] == "0.001"
+                         and float(v["tau"]) > start + 3000) else None
+        est = probe.spin_until(settled_stiff, 240, "a settled cycle at r = 0.001")
         probe.spin_for(1.5)
         march = latest_status(diagnostics, "harvester_sim: march")
         assert march.level == DiagnosticStatus.OK, march.message
