@@ -104,6 +104,7 @@ def test_a_stiff_load_is_sub_stepped_by_the_node(ros_env, tmp_path):
         probe.spin_for(1.5)
         march = latest_status(diagnostics, "harvester_sim: march")
         assert march.level == DiagnosticStatus.OK, march.message
+        assert values(latest_status(diagnostics, "harvester_sim: nfom"))["substeps"] == "4"
     finally:
         if probe is not None:
             probe.close()

@@ -290,6 +290,7 @@ class HarvesterNode(Node):
                 f"harvester_sim: {name}", "error" if self.march.fault else "ok",
                 self.march.fault or "marching", {
                     "flutter_margin": self.march.flutter_margin(name), "states": system.n,
+                    "substeps": self.march.substeps[name],
                     "u_star": system.info.get("u_star"), "mounting": system.info.get("mounting"),
                     "chi": system.info.get("chi"), "r": system.info.get("r")}, fqn))
         if self.log is None:
