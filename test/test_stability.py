@@ -12,12 +12,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from harvester_sim.cli.main import main
-from harvester_sim.march import find_lco, find_lcos, initial_state, integrate
+from harvester_sim.march import find_lco, find_lcos, integrate
 from harvester_sim.march.lco import LcoResult, _contradiction
 from harvester_sim.march.stability import (SAFETY, StabilityError, StepGuard, amplification,
                                            march_stable, region_steps, step_limits)
 from harvester_sim.model import Harvester, nfom
-from harvester_sim.model.system import ALPHA
 from harvester_sim.ros.live import LiveMarch
 from harvester_sim.ros.parameters import BY_NAME, defaults
 

@@ -155,14 +155,7 @@ def cycle_peaks(t: np.ndarray, y: np.ndarray, crossings: np.ndarray, *, refine: 
     starts = np.searchsorted(t, bounds[k])
     stops = np.searchsorted(t, bounds[k + 1])
     k, starts, stops = k[stops > starts], starts[stops > starts], stops[stops > starts]
-    # index of the largest sample of each window
-    ids = np.repeat(np.arange(k.size), stops - starts)
-    pos = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)]) if k.size else ids
-    best = np.full(k.size, -np.inf)
-    np.maximum.at(best, ids, y[pos])
-    arg = np.full(k.size, -1)
-    hit = y[pos] == best[ids]
-    arg[ids[hit][::-1]] = pos[hit][::-1]               # first occurrence per window
+    arg = np.array([a + int(np.argmax(y[a:b])) for a, b in zip(starts, stops)], dtype=np.int64)
     return k, (refined_maxima(t, y, arg) if refine else y[arg])
 
 

@@ -41,7 +41,7 @@ from ..model.system import ALPHA, PolynomialSystem
 SAFETY = 0.9
 """Fraction of the region's largest stable step the march uses."""
 DAMPING_TOL = 0.05
-"""An oscillating mode's decay rate may be off by this fraction (Heun's error |lambda|^4 h^3 / 8)."""
+"""An oscillating mode's decay rate may be off by this fraction (Heun adds |lambda|^4 h^3 / 8)."""
 DAMPING_FLOOR = 1e-5
 """... or by this much per unit tau, whichever is larger (the paper's march at dtau = 0.05
 errs by 6e-6 on its flap mode)."""
