@@ -114,7 +114,7 @@ def integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     if t.size < 4:
-        return float(np.trapz(y, t)) if t.size > 1 else 0.0
+        raise ValueError(f"need at least 4 samples to integrate, got {t.size}")
     first = max(int(np.searchsorted(t, a, "right")) - 1, 0)
     last = min(int(np.searchsorted(t, b, "left")), t.size - 1)      # t[last] >= b
     j = np.arange(first, last)                                        # intervals [t_j, t_j+1]

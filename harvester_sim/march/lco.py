@@ -164,7 +164,8 @@ def find_lcos(systems: list[PolynomialSystem], x0=None, *, dt: float = 0.05,
         marched, failed = {}, {}
         for i, c in enumerate(active):
             if batched[c] and np.isfinite(peaks[i]) and np.all(np.isfinite(x[c])):
-                need = guards[c].substeps(peaks[i])       # strict: raises when need > 1
+                # strict: raises when need > 1
+                need = guards[c].substeps(peaks[i], span=block_steps * dt)
                 if need <= used[i]:
                     m[c] = need
                     continue

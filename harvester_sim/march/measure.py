@@ -145,7 +145,7 @@ def _refined(t, x, ref, found, crossings, width, harvester, tol):
             y = x[:, col]
             amp[col] = max(_largest(cycle_peaks(t, y, crossings)[1], y[lo:hi]),
                            _largest(cycle_peaks(t, -y, crossings)[1], -y[lo:hi]))
-    mean_ref2 = integral(t, ref ** 2, crossings[0], crossings[-1]) / (crossings[-1] - crossings[0])
+    mean_ref2 = integral(t, ref ** 2, crossings[0], crossings[-1]) / (cycles * period)
     peak_ref = float(amp[V] if harvester else amp[ALPHA])
     return amp, peak_ref, (mean_ref2 if harvester else None), mean_ref2
 
