@@ -195,12 +195,12 @@ class StepGuard:
         self.m = self._check(substeps_for(self.linear_limit, self.dt), self.bound)
 
     def _check(self, m: int, amplitude) -> int:
-        if m > 1 and self.strict:
-            raise StabilityError(describe(self.system, self.dt, amplitude)
-                                 + " (not sub-stepped: the integrator is fixed as the paper's)")
-        if m > MAX_SUBSTEPS:
-            raise StabilityError(describe(self.system, self.dt, amplitude)
-                                 + f", more than {MAX_SUBSTEPS}: refused")
+        if m > 1 and (self.strict or m > MAX_SUBSTEPS):
+            why = describe(self.system, self.dt, amplitude) or (
+                f"dtau = {self.dt:g} needs {m} sub-steps where the solution grows fast")
+            raise StabilityError(why + (" (not sub-stepped: the integrator is fixed as the "
+                                        "paper's)" if self.strict
+                                        else f", more than {MAX_SUBSTEPS}: refused"))
         return m
 
     def _spectrum(self, y):
