@@ -27,6 +27,7 @@ setup(
             "harvester-sim = harvester_sim.cli.main:main",
             # `ros2 run harvester_sim sim` (installed under lib/harvester_sim by colcon)
             "sim = harvester_sim.ros.node:main",
+            "mppt = harvester_sim.ros.mppt:main",    # `ros2 run harvester_sim mppt`
         ],
     },
 )

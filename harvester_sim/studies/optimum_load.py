@@ -91,6 +91,13 @@ def _bracket(power, x0: float, lo: float, hi: float) -> tuple[float, float]:
             return a, c
 
 
+def _unimodal(rows) -> bool:
+    """True when the power rises, then falls along ``rows`` (sorted by r)."""
+    steps = np.sign(np.diff([row["mean_power"] for row in rows]))
+    steps = steps[steps != 0]
+    return bool(np.all(np.diff(steps) <= 0))
+
+
 def optimum_load(u_star: float = 7.0, mounting: str = "plunge", chi: float = 0.2, *,
                  bounds: tuple[float, float] = (1e-3, 1e3), r_start: float = 1.0,
                  tolerance: float = 1e-3, span: float = 2.0, points: int = 17,
@@ -112,7 +119,9 @@ def optimum_load(u_star: float = 7.0, mounting: str = "plunge", chi: float = 0.2
     alpha_deg, v, period, omega); at_bound (r* is an end of ``bounds``); flatness
     ([{factor, r, mean_power, relative}] at r* x 0.9 and 1.1, relative = P/P* - 1);
     band {tolerance, r_low, r_high} (None where the band reaches past the curve); curve
-    [{r, mean_power, mean_power_ref, relative}]; evaluations (orbits computed).
+    [{r, mean_power, mean_power_ref, relative}]; unimodal (the curve rises, then falls:
+    when False, r* is the local maximum found from ``r_start``); evaluations (orbits
+    computed).
     """
     u_star = check_u_star(u_star)
     harvester = Harvester(mounting=mounting, chi=chi)       # validates mounting and chi
@@ -172,6 +181,7 @@ def optimum_load(u_star: float = 7.0, mounting: str = "plunge", chi: float = 0.2
     return {
         "u_star": u_star, "mounting": mounting, "chi": harvester.chi,
         "model": curve.orbit(r_star).system.info.get("model", "nfom"),
+        "unimodal": _unimodal([row(x) for x in sorted(xs + [x_star])]),
         "r_star": r_star, "at_bound": x_star in (lo, hi),
         **{k: best[k] for k in ("mean_power", "mean_power_ref", "alpha_deg", "v", "period",
                                 "omega")},

@@ -1,7 +1,7 @@
 """optimum-load: the load r* of largest settled LCO power, and the power curve around it."""
 from __future__ import annotations
 
-from ..common import add_json, add_model_arguments, emit, system_from
+from ..common import add_json, emit
 
 
 def register(sub) -> None:
@@ -13,7 +13,6 @@ def register(sub) -> None:
                    help="reduced velocity U* (one or more)")
     p.add_argument("--mounting", default="plunge", help="plunge | pitch | flap")
     p.add_argument("--chi", type=float, default=0.2, help="coupling chi > 0")
-    add_model_arguments(p)
     p.add_argument("--bounds", type=float, nargs=2, default=[r_range.low, r_range.high],
                    metavar=("LOW", "HIGH"),
                    help="range of r searched (default the live node's range of r)")
@@ -28,17 +27,10 @@ def register(sub) -> None:
 
 
 def run_optimum_load(args) -> int:
-    from ...model import Harvester
     from ...studies.optimum_load import optimum_load
-    cases = []
-    for u in args.u_star:
-        build = None
-        if args.model != "nfom":
-            def build(r, u=u):
-                return system_from(args, u, Harvester(args.mounting, args.chi, r))
-        cases.append(optimum_load(u, args.mounting, args.chi, bounds=tuple(args.bounds),
-                                  r_start=args.r_start, tolerance=args.tolerance,
-                                  span=args.span, points=args.points, build=build))
+    cases = [optimum_load(u, args.mounting, args.chi, bounds=tuple(args.bounds),
+                          r_start=args.r_start, tolerance=args.tolerance, span=args.span,
+                          points=args.points) for u in args.u_star]
     payload = cases[0] if len(cases) == 1 else {"cases": cases}
 
     def fmt(r):
@@ -49,7 +41,7 @@ def run_optimum_load(args) -> int:
         for c in cases:
             band = c["band"]
             lines += [
-                f"Optimum load, {c['model'].upper()}, {c['mounting']} mounting, "
+                f"Optimum load, {c['mounting']} mounting, "
                 f"chi = {c['chi']:g}, U* = {c['u_star']:g} ({c['method']}, "
                 f"{c['evaluations']} orbits)",
                 f"  r* = {c['r_star']:.5f}{'  (at the end of the range)' if c['at_bound'] else ''}"
@@ -60,6 +52,8 @@ def run_optimum_load(args) -> int:
                                            for f in c["flatness"]),
                 f"  within {100 * band['tolerance']:g} % of P*: r in [{fmt(band['r_low'])}, "
                 f"{fmt(band['r_high'])}]",
+                *([] if c["unimodal"] else ["  WARNING: the curve has more than one maximum; "
+                                            "r* is the one found from --r-start"]),
                 f"  {'r':>10} {'<p>':>12} {'<p> ref':>12} {'P/P* - 1':>10}"]
             lines += [f"  {row['r']:10.4f} {row['mean_power']:12.5e} {row['mean_power_ref']:12.5e} "
                       f"{100 * row['relative']:+9.3f}%" for row in c["curve"]]
