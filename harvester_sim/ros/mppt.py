@@ -218,7 +218,7 @@ class MpptNode(Node):
             values.update(
                 state=t.state, r=t.commanded, best_r=s.best_r, best_mean_power=s.best_power,
                 mean_power=t.power, step=s.step, evaluations=s.evaluations,
-                searches=t.searches, tau=t.tau, r_low=math.exp(s.x_low), r_high=math.exp(s.x_high),
+                searches=t.searches, tau=t.tau, r_low=s.low, r_high=s.high,
                 **dict(zip(("u_star", "chi", "mounting"), t.case or ())))
         values = {k: v for k, v in values.items() if v is not None}
         now = self.get_clock().now().nanoseconds * 1e-9

@@ -11,8 +11,10 @@ on settled cycles. Two pieces:
   and the search goes on in the same direction; one that did not reverses the direction.
   Each probe leaves a known worse r behind, and a probe never goes more than half-way to
   a known worse r, so once the optimum is bracketed (a worse r on both sides) every
-  reversal multiplies the step by ``shrink``. When no probe of at least ``min_step`` is
-  left on either side, the search holds the best r: converged.
+  reversal multiplies the step by ``shrink`` (down to ``min_step``). When no probe of at
+  least ``min_step`` is left on either side, a worse r lies within 2 ``min_step`` on both
+  sides (or the best r is that close to an end of the range): the search holds the best
+  r, converged, and the optimum is within 2 ``min_step`` of it.
 * :class:`Tracker`, the settle criterion in front of it. It reads the harvester's running
   limit-cycle estimates (:class:`Estimate`, the sim node's ``lco`` status) and passes one
   mean power per commanded r to the search: the first estimate whose case keys show that r,
@@ -54,13 +56,13 @@ class PerturbObserve:
             raise ValueError(f"the range of r must satisfy 0 <= low < high, got [{low}, {high}]")
         if not low <= r <= high or r <= 0.0:
             raise ValueError(f"r = {r!r} is not inside [{low:g}, {high:g}]")
+        self.low, self.high = low, high
         self.x_low = math.log(low) if low > 0.0 else -math.inf
         self.x_high = math.log(high)
         self.configure(step=step, min_step=min_step, shrink=shrink)
-        self.best_x = math.log(r)
         self.direction = 1
         self.evaluations = 0
-        self.restart()
+        self.restart(r)
 
     def configure(self, *, step: float | None = None, min_step: float | None = None,
                   shrink: float | None = None) -> None:
@@ -74,8 +76,10 @@ class PerturbObserve:
             raise ValueError(f"min_step ({min_step:g}) must not exceed step ({step:g})")
         self.initial_step, self.min_step, self.shrink = step, min_step, shrink
 
-    def restart(self) -> None:
-        """Search again from the best r (the powers measured so far are forgotten)."""
+    def restart(self, r: float | None = None) -> None:
+        """Search again from ``r`` (default the best r), forgetting every power measured."""
+        if r is not None:
+            self.best_x = min(max(math.log(r), self.x_low), self.x_high)
         self.best_power: float | None = None
         self.worse = {-1: None, 1: None}     # nearest known worse x on each side of best_x
         self.step = self.initial_step
@@ -85,11 +89,15 @@ class PerturbObserve:
     @property
     def r(self) -> float:
         """The load to measure next (the best r once converged)."""
-        return math.exp(self.target_x)
+        return self._r(self.target_x)
 
     @property
     def best_r(self) -> float:
-        return math.exp(self.best_x)
+        return self._r(self.best_x)
+
+    def _r(self, x: float) -> float:
+        # exp(log(high)) can exceed high by one ulp: the range is closed, keep r inside
+        return min(max(math.exp(x), self.low), self.high)
 
     def observe(self, power: float) -> float:
         """The settled mean power measured at :attr:`r`; returns the next r."""
@@ -117,7 +125,7 @@ class PerturbObserve:
         self.worse[self.direction] = self.target_x
         self.direction = -self.direction
         if self.worse[self.direction] is not None:      # bracketed: the step shrinks
-            self.step *= self.shrink
+            self.step = max(self.step * self.shrink, self.min_step)
 
     def _reach(self, direction: int) -> float:
         """How far the next probe from the best r goes in ``direction`` (in ln r)."""
@@ -132,11 +140,8 @@ class PerturbObserve:
         for _ in range(2):
             reach = self._reach(self.direction)
             if reach >= self.min_step:
-                self.target_x = self.best_x + self.direction * reach
-                if self.direction > 0:      # exactly on the bound, never past it by rounding
-                    self.target_x = min(self.target_x, self.x_high)
-                else:
-                    self.target_x = max(self.target_x, self.x_low)
+                self.target_x = min(max(self.best_x + self.direction * reach, self.x_low),
+                                    self.x_high)
                 return
             self.direction = -self.direction
         self.converged = True
@@ -266,8 +271,7 @@ class Tracker:
 
     def _search_from(self, estimate: Estimate) -> None:
         """A new search from the r the estimate shows; the change happened before it."""
-        self.search.best_x = min(max(math.log(estimate.r), self.search.x_low), self.search.x_high)
-        self.search.restart()
+        self.search.restart(estimate.r)
         self.searches += 1
         self.commanded = self.previous = estimate.r
         self.applied, self.since = True, estimate.tau
