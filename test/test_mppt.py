@@ -79,16 +79,17 @@ def tracker_status(diagnostics):
 
 def usable(lco, u_star):
     """The harvester's own settled estimates at ``u_star``, each at least SETTLE_TAU after
-    the first estimate of its r: [(tau, r, mean_power)]."""
-    first, out = {}, []
+    the first estimate of its r since r last changed: [(tau, r, mean_power)]."""
+    out, r, since = [], None, None
     for _, msg in lco:
         v = values(msg)
-        if float(v["u_star"]) != u_star or "mean_power" not in v:
+        if float(v["u_star"]) != u_star:
             continue
-        key, tau = float(v["r"]), float(v["tau"])
-        first.setdefault(key, tau)
-        if v["settled"] == "true" and tau >= first[key] + SETTLE_TAU:
-            out.append((tau, key, float(v["mean_power"])))
+        tau = float(v["tau"])
+        if float(v["r"]) != r:
+            r, since = float(v["r"]), tau
+        if v["settled"] == "true" and "mean_power" in v and tau >= since + SETTLE_TAU:
+            out.append((tau, r, float(v["mean_power"])))
     return out
 
 
@@ -109,6 +110,18 @@ def hold(probe, diagnostics, lco, u_star, count=6, timeout=240.0):
     probe.spin_until(lambda: len(lco) >= n + count, 30.0, "more estimates")
 
 
+def tracked(probe, diagnostics, lco, optimum):
+    """Once the tracker holds at the optimum's U*: the tau from which the harvester's
+    settled power stays within 0.1 % of the optimum, and those estimates (at least 5, all
+    with r inside the band)."""
+    hold(probe, diagnostics, lco, optimum["u_star"])
+    tau, after = reached(usable(lco, optimum["u_star"]), optimum)
+    assert tau is not None and len(after) >= 5, usable(lco, optimum["u_star"])
+    band = optimum["band"]
+    assert all(band["r_low"] <= r <= band["r_high"] for _, r, _ in after)
+    return tau, after
+
+
 def test_tracks_the_optimum_and_follows_a_new_u_star(nodes, probe, tmp_path, optima):
     log = tmp_path / "mppt.mcap"
     sim = nodes({**HARVESTER, "log_path": str(log)})
@@ -121,27 +134,19 @@ def test_tracks_the_optimum_and_follows_a_new_u_star(nodes, probe, tmp_path, opt
     wall = time.monotonic()
     assert probe.call(SetBool, "/harvester_sim/pause", SetBool.Request(data=False)).success
 
-    hold(probe, diagnostics, lco, 7.0)
-    tau, after = reached(usable(lco, 7.0), optima[7.0])
-    assert tau is not None and len(after) >= 5, usable(lco, 7.0)
-    band = optima[7.0]["band"]
-    assert all(band["r_low"] <= r <= band["r_high"] for _, r, _ in after)
+    tau, after = tracked(probe, diagnostics, lco, optima[7.0])
     simulated = tau / (7.0 * 10.0)              # tau = U* omega_alpha t, omega_alpha = 10
     print(f"\nU* = 7: within 0.1 % of P* = {optima[7.0]['mean_power']:.6e} from tau = "
           f"{tau:.0f} ({simulated:.0f} simulated s, {time.monotonic() - wall:.0f} wall s), "
           f"r = {after[-1][1]:.4f} (r* = {optima[7.0]['r_star']:.4f}), {len(rs)} changes")
+    print("r:", " ".join(f"{m.data:.4g}" for _, m in rs))
     assert simulated < 1200.0
     changes_at_7 = len(rs)
-    print("r:", " ".join(f"{m.data:.4g}" for _, m in rs))
 
     params = probe.parameters("/harvester_sim")
     assert all(res.successful for res in probe.set(params, u_star=7.5))
-    hold(probe, diagnostics, lco, 7.5)
+    tau_75, after = tracked(probe, diagnostics, lco, optima[7.5])
     change = min(float(values(m)["tau"]) for _, m in lco if float(values(m)["u_star"]) == 7.5)
-    tau_75, after = reached(usable(lco, 7.5), optima[7.5])
-    assert tau_75 is not None and len(after) >= 5, usable(lco, 7.5)
-    band = optima[7.5]["band"]
-    assert all(band["r_low"] <= r <= band["r_high"] for _, r, _ in after)
     print(f"U* = 7.5: within 0.1 % of P* = {optima[7.5]['mean_power']:.6e} "
           f"{(tau_75 - change) / 75.0:.0f} simulated s after the change, r = {after[-1][1]:.4f} "
           f"(r* = {optima[7.5]['r_star']:.4f}), {len(rs) - changes_at_7} changes")

@@ -115,25 +115,21 @@ class MpptNode(Node):
         if self._asked or not self.client.services_are_ready():
             return
         self._asked = True
-        self.client.describe_parameters(["r", "model"]).add_done_callback(self._on_described)
+        futures = (self.client.describe_parameters(["r", "model"]),
+                   self.client.get_parameters(["r", "model"]))
+        for future in futures:
+            future.add_done_callback(lambda _: self._attach(*futures))
 
-    def _on_described(self, future) -> None:
-        try:
-            r_desc, _ = future.result().descriptors
-        except (ValueError, TypeError, AttributeError) as exc:
-            self._no_target(f"cannot describe its parameters r and model ({exc!r})")
+    def _attach(self, described, current) -> None:
+        if self.tracker is not None or not (described.done() and current.done()):
             return
-        ranges = r_desc.floating_point_range
-        low, high = (ranges[0].from_value, ranges[0].to_value) if ranges else (0.0, math.inf)
-        self.client.get_parameters(["r", "model"]).add_done_callback(
-            lambda f: self._on_values(f, low, high))
-
-    def _on_values(self, future, low: float, high: float) -> None:
         try:
-            r, model = future.result().values
+            (r_desc, _), (r, model) = described.result().descriptors, current.result().values
         except (ValueError, TypeError, AttributeError) as exc:
             self._no_target(f"cannot read its parameters r and model ({exc!r})")
             return
+        ranges = r_desc.floating_point_range
+        low, high = (ranges[0].from_value, ranges[0].to_value) if ranges else (0.0, math.inf)
         r, model = r.double_value, model.string_value
         rule = {k: self.values[k] for k in ("step", "min_step", "shrink", "settle_cycles",
                                             "retrack_tol")}
