@@ -220,6 +220,12 @@ def test_a_bad_configuration_is_one_line_and_exit_2(ros_env, tmp_path, args, wor
     assert out.stderr.count("\n") == 1
 
 
+def test_a_target_that_is_not_a_harvester_is_an_error(nodes):
+    """Pointed at itself (a node without r), it says so and keeps running."""
+    tracker = nodes({"target": "harvester_mppt"}, executable=MPPT, ready="is not a harvester")
+    assert "cannot use its parameters r and model" in tracker.output
+
+
 def test_sigterm_stops_it_cleanly_while_waiting_for_a_target(ros_env, tmp_path):
     proc = NodeProcess(ros_env, {}, tmp_path, executable=MPPT)
     wait_for(proc, "waiting for the parameter services of /harvester_sim")

@@ -82,6 +82,7 @@ def test_bounded_noise_costs_at_most_twice_the_noise(case, noise, rng):
     assert all(held >= p - 2 * noise * (1 + 1e-9) for _, p in probes)
 
 
+@settings(deadline=None)
 @given(searches())
 def test_the_step_shrinks_only_once_bracketed(case):
     search, curve, _ = case

@@ -22,7 +22,7 @@ import sys
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               InvalidTopicNameException)
@@ -55,7 +55,8 @@ PARAMETERS = (
          "search (a change of U*, chi or mounting always does)", 1e-4, 0.5),
 )
 BY_NAME = {spec.name: spec for spec in PARAMETERS}
-DOUBLES = {spec.name for spec in PARAMETERS if type(spec.default) is float}
+SETTINGS = tuple(spec.name for spec in PARAMETERS if type(spec.default) is float)
+"""The tracker's settings (every parameter but target, all doubles)."""
 CONNECT_PERIOD = 0.5        # wall seconds between looks for the target's services
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -125,15 +126,15 @@ class MpptNode(Node):
             return
         try:
             (r_desc, _), (r, model) = described.result().descriptors, current.result().values
+            if r.type != ParameterType.PARAMETER_DOUBLE:
+                raise ValueError("r is not a double")
+            ranges = r_desc.floating_point_range
+            low, high = (ranges[0].from_value, ranges[0].to_value) if ranges else (0.0, math.inf)
+            r, model = r.double_value, model.string_value
+            self.tracker = Tracker(r, low, high, **{k: self.values[k] for k in SETTINGS})
         except (ValueError, TypeError, AttributeError) as exc:
-            self._no_target(f"cannot read its parameters r and model ({exc!r})")
+            self._no_target(f"cannot use its parameters r and model ({exc})")
             return
-        ranges = r_desc.floating_point_range
-        low, high = (ranges[0].from_value, ranges[0].to_value) if ranges else (0.0, math.inf)
-        r, model = r.double_value, model.string_value
-        rule = {k: self.values[k] for k in ("step", "min_step", "shrink", "settle_cycles",
-                                            "retrack_tol")}
-        self.tracker = Tracker(r, low, high, **rule)
         namespace = self.target.rsplit("/", 1)[0]
         self.estimate_topic = f"{namespace}/{'nfom/' if model == 'both' else ''}lco"
         self.create_subscription(DiagnosticStatus, self.estimate_topic, self._on_estimate, 10)
@@ -153,6 +154,8 @@ class MpptNode(Node):
         except ValueError as exc:
             self.level, self.problem = "warn", f"{self.estimate_topic}: {exc}"
             return
+        if self.level == "warn":
+            self.level, self.problem = "ok", None
         state = self.tracker.state
         r = self.tracker.update(estimate)
         if self.tracker.taken != self._taken:           # a settled power of our r
@@ -201,7 +204,7 @@ class MpptNode(Node):
             return SetParametersResult(successful=False, reason=reason)
         self.values.update(changes)
         if self.tracker is not None:
-            self.tracker.configure(**{k: v for k, v in changes.items() if k in DOUBLES})
+            self.tracker.configure(**{k: v for k, v in changes.items() if k in SETTINGS})
         return SetParametersResult(successful=True)
 
     def _publish_diagnostics(self) -> None:
@@ -232,7 +235,7 @@ def _inconsistent(values: dict) -> str | None:
 def _integers_as_doubles(params: list[Parameter]) -> list[Parameter]:
     """``ros2 param set /harvester_mppt step 1`` sends an integer: the double it means."""
     return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            if p.name in DOUBLES and p.type_ == Parameter.Type.INTEGER else p for p in params]
+            if p.name in SETTINGS and p.type_ == Parameter.Type.INTEGER else p for p in params]
 
 
 def main(args: list[str] | None = None) -> int:

@@ -211,12 +211,12 @@ class Tracker:
                  min_step: float = 0.02, shrink: float = 0.5, settle_cycles: float = 15.0,
                  retrack_tol: float = 5e-3):
         self.search = PerturbObserve(r, low, high, step=step, min_step=min_step, shrink=shrink)
-        self.settle_cycles = self.retrack_tol = None
-        self.configure(settle_cycles=settle_cycles, retrack_tol=retrack_tol)
+        self.settle_cycles = _positive("settle_cycles", settle_cycles)
+        self.retrack_tol = _positive("retrack_tol", retrack_tol)
         self.commanded = float(r)
         self.previous = float(r)
         self.applied = False     # an estimate has shown the commanded r
-        self.since = -math.inf   # tau from which the commanded r (and case) hold, at the latest
+        self.since = -math.inf   # tau the settle wait counts from
         self.case: tuple | None = None
         self.tau: float | None = None
         self.power: float | None = None      # the last settled power taken
@@ -245,11 +245,12 @@ class Tracker:
         self.tau = estimate.tau
         if estimate.case != self.case:                    # first estimate, or U*/chi/mounting
             self.case = estimate.case
-            return self._search_from(estimate)
+            self._search_from(estimate)
+            return None
         if not same_r(estimate.r, self.commanded):
             if self.applied:                              # someone else set r
-                return self._search_from(estimate)
-            return None                                   # from before the change
+                self._search_from(estimate)
+            return None                                   # (else from before the change)
         self.applied = True
         if not (estimate.settled and estimate.mean_power is not None
                 and estimate.period is not None
@@ -275,7 +276,6 @@ class Tracker:
         self.searches += 1
         self.commanded = self.previous = estimate.r
         self.applied, self.since = True, estimate.tau
-        return None
 
     def _command(self, r: float, tau: float) -> float | None:
         if same_r(r, self.commanded):
