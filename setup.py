@@ -16,10 +16,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.json")),
     ],
     install_requires=["numpy", "scipy", "mcap", "mcap-ros2-support", "pyyaml", "matplotlib"],
-    extras_require={"fast": ["numba"], "dask": ["dask[distributed]"],
+    extras_require={"fast": ["numba"], "dask": ["dask[distributed]"], "view": ["foxglove-sdk"],
                     "test": ["pytest", "rosbags"]},
     zip_safe=True,
     entry_points={

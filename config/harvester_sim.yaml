@@ -18,4 +18,6 @@
     sample_rate: 50.0           # samples per simulated second
     divergence_bound: 100.0     # stop the march beyond this |state|
     start_paused: false
+    marker_rate: 30.0           # section markers per wall second (0 disables them)
+    frame_id: harvester         # header frame of the markers
     # log_path: runs/my_run.mcap   # default runs/harvester_sim-<UTC>.mcap; "" disables

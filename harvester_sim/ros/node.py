@@ -19,6 +19,7 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -26,10 +27,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
+from visualization_msgs.msg import MarkerArray
 
 from .. import __version__
 from . import messages
 from .live import LiveMarch
+from .markers import SectionMarkers, model_offsets
 from .pacing import Pacer
 from .parameters import PARAMETERS, check, defaults, descriptor
 
@@ -40,6 +43,7 @@ DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
 SAMPLE_QOS = QoSProfile(depth=100)  # bursts of samples when running faster than real time
+MARKER_QOS = QoSProfile(depth=10)   # a display stream: only the newest frames matter
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
           ("joint_states", messages.JointState), ("state", messages.JointState),
           ("lco", messages.DiagnosticStatus))
@@ -62,6 +66,7 @@ class HarvesterNode(Node):
             for topic, kind in TOPICS} for name in self.march.systems}
         self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
         self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
+        self.markers = self._create_markers()
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
 
@@ -82,6 +87,9 @@ class HarvesterNode(Node):
         self._diag_mark = (now, self.march.sim_time, self.march.steps)
         self.achieved = (0.0, 0.0)                  # real-time factor, steps per second
         self.create_timer(TICK, self._tick)
+        if self.markers:    # display rate in wall time, apart from the march and its samples
+            self.create_timer(1.0 / self.values["marker_rate"], self._publish_markers,
+                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"marching {'+'.join(self.march.systems)} at U* = {self.values['u_star']:g} "
             f"({self.values['mounting']}, chi = {self.values['chi']:g}, r = {self.values['r']:g}), "
@@ -114,6 +122,8 @@ class HarvesterNode(Node):
         for pubs in self.pubs.values():
             for topic, kind in TOPICS:
                 log.add_channel(pubs[topic].topic_name, type_name(kind), SAMPLE_QOS)
+        for pub, _ in self.markers.values():
+            log.add_channel(pub.topic_name, type_name(MarkerArray), MARKER_QOS)
         log.add_channel("/clock", "rosgraph_msgs/msg/Clock")
         log.add_channel("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
         log.add_channel("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
@@ -255,6 +265,25 @@ class HarvesterNode(Node):
             self._last_status = time.monotonic()
             self.get_logger().info(f"tau {self.march.tau:.0f}, U* {case['u_star']:g}: "
                                    + ("; ".join(lines) or "no whole cycle yet"))
+
+    def _create_markers(self) -> dict:
+        """model -> (publisher of ``markers``, its SectionMarkers); none at marker_rate 0."""
+        if self.values["marker_rate"] <= 0:
+            return {}
+        several = len(self.march.systems) > 1
+        offsets = model_offsets(self.march.systems)
+        return {name: (self.create_publisher(
+            MarkerArray, f"{name}/markers" if several else "markers", MARKER_QOS),
+            SectionMarkers(name, frame_id=self.values["frame_id"], offset=offsets[name]))
+            for name in self.march.systems}
+
+    def _publish_markers(self) -> None:
+        """The sections at the current state, stamped with simulated time."""
+        t = self.march.sim_time
+        case = {k: self.march.config[k] for k in ("u_star", "mounting", "chi", "r")}
+        for name, (pub, markers) in self.markers.items():
+            x = self.march.systems[name].reconstruct(self.march.states[name])
+            self._publish(pub, markers.update(x, case, t), t)
 
     def _publish_diagnostics(self) -> None:
         t = self.march.sim_time

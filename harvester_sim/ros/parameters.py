@@ -47,6 +47,8 @@ class Spec:
             return f"{self.name} must be a {kind.__name__}, got {type(value).__name__} {value!r}"
         elif self.choices and value not in self.choices:
             return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+        elif self.name == "frame_id" and not value.strip():
+            return "frame_id must not be empty"
         elif self.name == "basis":
             from ..reduction import parse_basis
             try:
@@ -91,6 +93,11 @@ PARAMETERS: tuple[Spec, ...] = (
          "this magnitude or is not finite; ~/reset recovers", 1e-6, 1e6),
     Spec("start_paused", False, "start with the march paused (resume with ~/pause false)",
          read_only=True),
+    Spec("marker_rate", 30.0, "publications per wall second [Hz] of the section markers "
+         "(visualization_msgs/MarkerArray on markers); 0 disables them", 0.0, 120.0,
+         read_only=True),
+    Spec("frame_id", "harvester", "header frame of the markers (the drawing plane is its "
+         "X-Z plane, Z up)", read_only=True, constraints="a non-empty frame name"),
     Spec("log_path", "", "MCAP log of the run (default runs/harvester_sim-<UTC>.mcap); empty "
          "disables logging; read-only so nobody can redirect the node's writes",
          read_only=True),

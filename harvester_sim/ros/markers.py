@@ -1,0 +1,150 @@
+"""The section as a visualization_msgs/MarkerArray, for Foxglove's 3D panel and RViz.
+
+Everything is drawn from :func:`harvester_sim.model.geometry.section_geometry`. The two
+rigid parts are markers whose ``pose`` is the part's placement and whose points are the
+constant body-frame shape, so from one message to the next only poses, the transducer,
+the arrow and the label change (cheap to build, and the MCAP log compresses the repeated
+shapes to almost nothing). Marker ids are fixed per part and the namespace is the model,
+so a viewer updates each marker in place instead of accumulating them.
+
+Drawing plane X-Z of ``frame_id`` (Z up, X downstream, units of b), as in the geometry
+module; a section offset along X sets NFOM and NROM side by side.
+"""
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, MAIN_COLOUR, REST_COLOUR, Placement,
+                              outline, section_geometry, section_label, voltage_colour)
+from ..model.parameters import Section
+from .messages import stamp
+
+(MAIN_FILL, FLAP_FILL, MAIN_EDGE, FLAP_EDGE, REST_CHORD, ELASTIC_AXIS, HINGE, TRANSDUCER,
+ PLUNGE, LABEL) = range(10)
+"""Marker ids, the same in every message (namespace = the model)."""
+MODEL_SPACING = 3.0
+"""X offset (in b) between the sections of NFOM and NROM."""
+PEAK_HALF_LIFE = 5.0
+"""Simulated seconds over which the voltage colour scale forgets a past peak."""
+
+
+def model_offsets(models) -> dict[str, tuple[float, float]]:
+    """(X, Z) offset of each model's section: side by side, in the given order."""
+    return {name: (MODEL_SPACING * i, 0.0) for i, name in enumerate(models)}
+
+
+def _point(xz) -> Point:
+    return Point(x=float(xz[0]), y=0.0, z=float(xz[1]))
+
+
+def _colour(rgba) -> ColorRGBA:
+    r, g, b, *a = rgba
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a[0]) if a else 1.0)
+
+
+def _fan(polygon) -> list[Point]:
+    """TRIANGLE_LIST points of a convex polygon, fanned from its first vertex."""
+    out = []
+    for i in range(1, len(polygon) - 1):
+        out += [_point(polygon[0]), _point(polygon[i]), _point(polygon[i + 1])]
+    return out
+
+
+def _set_pose(marker: Marker, placement: Placement) -> None:
+    qx, qy, qz, qw = placement.quaternion
+    marker.pose.position = _point(placement.origin)
+    marker.pose.orientation = Quaternion(x=qx, y=qy, z=qz, w=qw)
+
+
+def _set_position(marker: Marker, xz) -> None:
+    marker.pose.position = _point(xz)
+
+
+class SectionMarkers:
+    """The MarkerArray of one model's section, updated in place by :meth:`update`.
+
+    Parameters
+    ----------
+    model : namespace of the markers (nfom or nrom) and the first word of the label.
+    frame_id : header frame of every marker.
+    offset : (X, Z) of this section in the drawing plane.
+    section : the section geometry (a_h, c); the paper's by default.
+    """
+
+    def __init__(self, model: str, *, frame_id: str = "harvester", offset=(0.0, 0.0),
+                 section: Section | None = None):
+        self.model, self.frame_id, self.offset = model, frame_id, tuple(offset)
+        self.section = section or Section()
+        self.peak = 0.0
+        self._peak_time = None
+        shape = outline(self.section.a_h, self.section.c)
+        self.markers = {}
+
+        def add(mid, kind, colour, scale=(1.0, 1.0, 1.0), points=()):
+            m = Marker(ns=model, id=mid, type=kind, action=Marker.ADD, pose=Pose(),
+                       scale=Vector3(x=scale[0], y=scale[1], z=scale[2]), color=_colour(colour),
+                       lifetime=Duration(), frame_locked=False, points=list(points))
+            m.header.frame_id = frame_id
+            m.pose.orientation.w = 1.0
+            self.markers[mid] = m
+            return m
+
+        add(MAIN_FILL, Marker.TRIANGLE_LIST, MAIN_COLOUR, points=_fan(shape.main))
+        add(FLAP_FILL, Marker.TRIANGLE_LIST, FLAP_COLOUR, points=_fan(shape.flap))
+        add(MAIN_EDGE, Marker.LINE_STRIP, EDGE_COLOUR, (0.012, 0.0, 0.0),
+            [_point(p) for p in shape.main] + [_point(shape.main[0])])
+        add(FLAP_EDGE, Marker.LINE_STRIP, EDGE_COLOUR, (0.012, 0.0, 0.0),
+            [_point(p) for p in shape.flap] + [_point(shape.flap[0])])
+        rest = []
+        for k in range(10):          # the chord at rest, dashed: the reference of xi = 0
+            x0, x1 = -1.0 + 0.2 * k, -0.9 + 0.2 * k
+            rest += [_point((self.offset[0] + x0, self.offset[1])),
+                     _point((self.offset[0] + x1, self.offset[1]))]
+        add(REST_CHORD, Marker.LINE_LIST, REST_COLOUR, (0.006, 0.0, 0.0), rest)
+        add(ELASTIC_AXIS, Marker.SPHERE, (0.05, 0.05, 0.05, 1.0), (0.06, 0.06, 0.06))
+        add(HINGE, Marker.SPHERE, (0.95, 0.95, 0.95, 1.0), (0.045, 0.045, 0.045))
+        add(TRANSDUCER, Marker.LINE_STRIP, (0.6, 0.6, 0.6, 1.0), (0.025, 0.0, 0.0))
+        add(PLUNGE, Marker.ARROW, (0.35, 0.35, 0.35, 0.9), (0.012, 0.035, 0.04))
+        label = add(LABEL, Marker.TEXT_VIEW_FACING, (0.1, 0.1, 0.1, 1.0), (0.0, 0.0, 0.12))
+        _set_position(label, (self.offset[0], self.offset[1] + 1.45))
+        self.array = MarkerArray(markers=list(self.markers.values()))
+
+    def _voltage_scale(self, v: float, sim_time_s: float) -> float:
+        """The recent peak |v|, forgetting with PEAK_HALF_LIFE of simulated time."""
+        if self._peak_time is not None:
+            elapsed = max(0.0, sim_time_s - self._peak_time)
+            self.peak *= 0.5 ** (elapsed / PEAK_HALF_LIFE)
+        self._peak_time = sim_time_s
+        self.peak = max(self.peak, abs(v) if math.isfinite(v) else 0.0)
+        return self.peak
+
+    def update(self, x, case: dict, sim_time_s: float) -> MarkerArray:
+        """The markers at full state ``x`` for ``case`` (u_star, mounting, chi, r),
+        stamped ``sim_time_s``; the same MarkerArray object every call."""
+        g = section_geometry(x, case["mounting"], section=self.section, offset=self.offset)
+        t = stamp(sim_time_s)
+        for m in self.array.markers:
+            m.header.stamp = t
+        m = self.markers
+        for mid in (MAIN_FILL, MAIN_EDGE):
+            _set_pose(m[mid], g.main)
+        for mid in (FLAP_FILL, FLAP_EDGE):
+            _set_pose(m[mid], g.flap)
+        _set_position(m[ELASTIC_AXIS], g.elastic_axis)
+        _set_position(m[HINGE], g.hinge)
+        m[PLUNGE].points = [_point(g.rest_elastic_axis), _point(g.elastic_axis)]
+        transducer = m[TRANSDUCER]
+        if g.transducer is None:
+            transducer.action, transducer.points = Marker.DELETE, []
+        else:
+            transducer.action = Marker.ADD
+            transducer.points = [_point(p) for p in g.transducer]
+            scale = self._voltage_scale(g.voltage, sim_time_s)
+            transducer.color = _colour(voltage_colour(g.voltage, scale))
+        m[LABEL].text = section_label(self.model, case, g.voltage)
+        return self.array
