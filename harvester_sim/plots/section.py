@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from matplotlib.patches import Polygon
 
-from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, MAIN_COLOUR, PLUNGE_ANCHOR, REST_COLOUR,
-                              SectionGeometry, voltage_colour)
+from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, FLAP_EDGE_COLOUR, MAIN_COLOUR,
+                              PLUNGE_ANCHOR, REST_COLOUR, SectionGeometry, voltage_colour)
 
 X_LIMITS = (-1.35, 1.35)
 Z_LIMITS = (-0.75, PLUNGE_ANCHOR + 0.15)
@@ -31,10 +31,13 @@ class SectionArtists:
             ax.set_title(title, fontsize=10, loc="left")
         ax.plot([-1.0, 1.0], [0.0, 0.0], linestyle="--", linewidth=0.8, color=REST_COLOUR,
                 gid="rest chord")
+        # round joins: a sharp trailing edge is drawn at its vertex, not beyond (miter)
         self.main = ax.add_patch(Polygon([[0, 0]], closed=True, facecolor=MAIN_COLOUR,
-                                         edgecolor=EDGE_COLOUR, linewidth=1.0, gid="main"))
+                                         edgecolor=EDGE_COLOUR, linewidth=1.0, joinstyle="round",
+                                         gid="main"))
         self.flap = ax.add_patch(Polygon([[0, 0]], closed=True, facecolor=FLAP_COLOUR,
-                                         edgecolor=EDGE_COLOUR, linewidth=1.0, gid="flap"))
+                                         edgecolor=FLAP_EDGE_COLOUR, linewidth=1.0,
+                                         joinstyle="round", gid="flap"))
         self.transducer, = ax.plot([], [], linewidth=2.2, solid_capstyle="round",
                                    gid="transducer")
         self.plunge, = ax.plot([], [], linewidth=1.0, color="0.35", marker="", gid="plunge")

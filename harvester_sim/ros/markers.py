@@ -19,7 +19,8 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, MAIN_COLOUR, REST_COLOUR, Placement,
+from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, FLAP_EDGE_COLOUR, MAIN_COLOUR,
+                              REST_COLOUR, Placement,
                               outline, section_geometry, section_label, voltage_colour)
 from ..model.parameters import Section
 from .messages import stamp
@@ -98,7 +99,7 @@ class SectionMarkers:
         add(FLAP_FILL, Marker.TRIANGLE_LIST, FLAP_COLOUR, points=_fan(shape.flap))
         add(MAIN_EDGE, Marker.LINE_STRIP, EDGE_COLOUR, (0.012, 0.0, 0.0),
             [_point(p) for p in shape.main] + [_point(shape.main[0])])
-        add(FLAP_EDGE, Marker.LINE_STRIP, EDGE_COLOUR, (0.012, 0.0, 0.0),
+        add(FLAP_EDGE, Marker.LINE_STRIP, FLAP_EDGE_COLOUR, (0.012, 0.0, 0.0),
             [_point(p) for p in shape.flap] + [_point(shape.flap[0])])
         rest = []
         for k in range(10):          # the chord at rest, dashed: the reference of xi = 0
