@@ -108,7 +108,7 @@ def test_animation_frames_and_the_drawn_trailing_edge(run_log, tmp_path):
 
     run = load_run(run_log)
     figure = RunFigure(run, (2.0, 6.0))        # the same fixed layout as every frame
-    checked = 0
+    checked = deflected = 0
     for k, t in enumerate(times):
         for model in ("nfom", "nrom"):
             x = run.models[model]["x"][run.index_at(model, t)]
@@ -118,12 +118,15 @@ def test_animation_frames_and_the_drawn_trailing_edge(run_log, tmp_path):
             hinge, te = figure.pixel(model, [g.hinge, g.trailing_edge])
             found = flap_tip_pixel(frames[k], hinge, section_box(figure, model))
             assert np.linalg.norm(found - te) < 3.0, (k, model, found, te)
-            # the check discriminates: the trailing edge without the flap angle is far off
-            flat = section_geometry(np.r_[x[:2], 0.0, x[3:]], "plunge").trailing_edge
-            assert np.linalg.norm(found - figure.pixel(model, flat)) > 8.0
+            # the check discriminates: where the flap is well deflected, the trailing edge
+            # the state would have without its flap angle is far off
+            if abs(x[2]) > 0.15:
+                flat = section_geometry(np.r_[x[:2], 0.0, x[3:]], "plunge").trailing_edge
+                assert np.linalg.norm(found - figure.pixel(model, flat)) > 8.0
+                deflected += 1
             checked += 1
     figure.close()
-    assert checked == 2 * len(times)
+    assert checked == 2 * len(times) and deflected > 30
 
 
 def test_snapshot_after_a_change_of_mounting(run_log, tmp_path):
