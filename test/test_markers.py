@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_harness import NodeProcess, Probe
+from view_harness import harvester, probe  # noqa: F401 (fixtures)
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -118,29 +118,8 @@ def test_models_are_set_side_by_side():
 
 
 # -- the node ------------------------------------------------------------------------------
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
-
-
-@pytest.fixture
-def node(ros_env, tmp_path):
-    procs = []
-
-    def start(params):
-        proc = NodeProcess(ros_env, params, tmp_path)
-        procs.append(proc)
-        proc.wait_started()
-        return proc
-    yield start
-    for proc in procs:
-        proc.stop(timeout=10.0)
-
-
 @pytest.mark.ros
-def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(node, probe, tmp_path):
+def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(harvester, probe, tmp_path):
     """Paused at the initial condition (alpha = 1e-3 rad, all else 0; for the NROM its
     reconstruction V W^T x0): the markers draw exactly that state; they arrive at
     marker_rate per wall second."""
@@ -151,7 +130,7 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(node, pr
     start_states = {name: s.reconstruct(initial_state(s)) for name, s in systems.items()}
 
     log = tmp_path / "markers.mcap"
-    node({"model": "both", "start_paused": True, "marker_rate": 20.0, "frame_id": "wing",
+    harvester({"model": "both", "start_paused": True, "marker_rate": 20.0, "frame_id": "wing",
           "log_path": str(log)})
     got = {t: probe.record(MarkerArray, t) for t in ("/nfom/markers", "/nrom/markers")}
     probe.spin_until(lambda: all(len(v) >= 3 for v in got.values()), 15.0, "markers")
@@ -174,8 +153,8 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(node, pr
 
 
 @pytest.mark.ros
-def test_marker_rate_is_wall_time_whatever_the_real_time_factor(node, probe):
-    node({"model": "nfom", "real_time_factor": 0.0, "sample_rate": 5.0, "log_path": "",
+def test_marker_rate_is_wall_time_whatever_the_real_time_factor(harvester, probe):
+    harvester({"model": "nfom", "real_time_factor": 0.0, "sample_rate": 5.0, "log_path": "",
           "marker_rate": 10.0})
     got = probe.record(MarkerArray, "/markers")
     probe.spin_until(lambda: len(got) >= 2, 15.0, "markers")
@@ -191,18 +170,18 @@ def test_marker_rate_is_wall_time_whatever_the_real_time_factor(node, probe):
 
 
 @pytest.mark.ros
-def test_marker_rate_zero_publishes_no_markers(node, probe):
-    node({"model": "nfom", "marker_rate": 0.0, "log_path": ""})
+def test_marker_rate_zero_publishes_no_markers(harvester, probe):
+    harvester({"model": "nfom", "marker_rate": 0.0, "log_path": ""})
     probe.spin_for(2.0)
     topics = dict(probe.node.get_topic_names_and_types())
     assert "/voltage" in topics and "/markers" not in topics
 
 
 @pytest.mark.ros
-def test_the_log_holds_the_markers(node, tmp_path):
+def test_the_log_holds_the_markers(harvester, tmp_path):
     from harvester_sim.logs.reader import read_log
     path = tmp_path / "run.mcap"
-    proc = node({"model": "both", "marker_rate": 30.0, "log_path": str(path)})
+    proc = harvester({"model": "both", "marker_rate": 30.0, "log_path": str(path)})
     time.sleep(2.5)
     assert proc.stop() == 0
     log = read_log(path)

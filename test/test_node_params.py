@@ -198,7 +198,7 @@ def test_descriptors_make_describe_useful(node):
                 spec.low, spec.high)
         if spec.choices:
             assert all(c in d.additional_constraints for c in spec.choices)
-    assert {name for name in ("model", "log_path", "start_paused")} == {
+    assert {name for name in ("model", "log_path", "start_paused", "marker_rate", "frame_id")} == {
         s.name for s in PARAMETERS if s.read_only}
 
 

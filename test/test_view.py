@@ -15,8 +15,8 @@ import time
 
 import pytest
 
-from foxglove_client import Client, ViewProcess
-from ros_harness import NodeProcess, Probe, latest_status, values
+from ros_harness import latest_status, values
+from view_harness import Client, ViewProcess, harvester, probe, view  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -41,43 +41,6 @@ def message_class(type_name: str):
     import importlib
     package, _, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
-
-
-@pytest.fixture
-def harvester(ros_env, tmp_path):
-    """start(params) -> running node; every node is stopped at teardown."""
-    procs = []
-
-    def start(params):
-        proc = NodeProcess(ros_env, params, tmp_path)
-        procs.append(proc)
-        proc.wait_started()
-        return proc
-    yield start
-    for proc in procs:
-        proc.stop(timeout=10.0)
-
-
-@pytest.fixture
-def view(ros_env, tmp_path):
-    procs = []
-
-    def start(*args, wait=True):
-        proc = ViewProcess(ros_env, *args, cwd=tmp_path)
-        procs.append(proc)
-        if wait:
-            proc.wait_listening()
-        return proc
-    yield start
-    for proc in procs:
-        proc.stop()
-
-
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
 
 
 async def advertised(url: str, topics: set[str], timeout: float = 30.0) -> Client:
@@ -298,7 +261,7 @@ def soak(harvester, view, tmp_path, seconds: float) -> dict:
         return client, subs
     client, subs = asyncio.run(run())
     v.stop()
-    assert node.stop() == 0
+    assert node.stop() == 0, node.output
     log = read_log(path)
     result = {}
     for topic, sid in subs.items():

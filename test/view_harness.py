@@ -1,10 +1,10 @@
-"""A Foxglove WebSocket client for the tests (the ``websockets`` package, asyncio).
+"""Harness of the markers and view tests: node and probe fixtures, the ``view`` process,
+and a Foxglove WebSocket client (the ``websockets`` package, asyncio).
 
-It speaks the foxglove.websocket.v1 protocol (JSON control messages, binary message
-data: opcode 1, subscription id uint32, log time uint64, payload). It offers the
+The client speaks the foxglove.websocket.v1 protocol (JSON control messages, binary
+message data: opcode 1, subscription id uint32, log time uint64, payload). It offers the
 protocol under both its names, foxglove.websocket.v1 and foxglove.sdk.v1, as the
 Foxglove app does: foxglove-sdk servers accept only the newer name for the same protocol.
-Also the ``view`` process runner used by the tests and the soak.
 """
 from __future__ import annotations
 
@@ -18,13 +18,17 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
+from ros_harness import NodeProcess, Probe
+
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 MESSAGE_DATA = 0x01
 
 
-class ViewProcess:
+class ViewProcess(NodeProcess):
     """``harvester-sim view --port PORT ...`` in the background (port 0: a free one);
-    ``url`` once it listens."""
+    ``url`` once it listens. Output and stop as for the node."""
 
     def __init__(self, env: dict, *args: str, cwd=None, port: int = 0):
         cmd = [str(Path(sys.prefix) / "bin" / "harvester-sim"), "view", "--port", str(port),
@@ -34,14 +38,6 @@ class ViewProcess:
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
-
-    def _read(self):
-        for line in self.proc.stdout:
-            self.lines.append(line)
-
-    @property
-    def output(self) -> str:
-        return "".join(self.lines)
 
     def wait_listening(self, timeout: float = 30.0) -> str:
         deadline = time.monotonic() + timeout
@@ -55,16 +51,42 @@ class ViewProcess:
             time.sleep(0.05)
         raise AssertionError(f"view did not listen within {timeout} s:\n{self.output}")
 
-    def stop(self, timeout: float = 10.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(2)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self._reader.join(2.0)
-        return self.proc.returncode
+
+@pytest.fixture
+def harvester(ros_env, tmp_path):
+    """harvester(params) -> running node; every node is stopped at teardown."""
+    procs = []
+
+    def start(params):
+        proc = NodeProcess(ros_env, params, tmp_path)
+        procs.append(proc)
+        proc.wait_started()
+        return proc
+    yield start
+    for proc in procs:
+        proc.stop(timeout=10.0)
+
+
+@pytest.fixture
+def view(ros_env, tmp_path):
+    """view(*args) -> a listening ``harvester-sim view``; stopped at teardown."""
+    procs = []
+
+    def start(*args):
+        proc = ViewProcess(ros_env, *args, cwd=tmp_path)
+        procs.append(proc)
+        proc.wait_listening()
+        return proc
+    yield start
+    for proc in procs:
+        proc.stop()
+
+
+@pytest.fixture
+def probe(ros_env):
+    p = Probe(ros_env)
+    yield p
+    p.close()
 
 
 class Client:
