@@ -73,6 +73,29 @@ def test_every_topic_is_advertised_with_the_log_schemas(harvester, view):
     assert types["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
 
 
+def test_namespace_picks_one_of_several_harvesters(ros_env, tmp_path, view):
+    from ros_harness import NodeProcess
+    nodes = [NodeProcess(ros_env, {"log_path": ""}, tmp_path, extra=("-r", "__ns:=/wing1")),
+             NodeProcess(ros_env, {"log_path": "", "model": "nrom"}, tmp_path)]
+    try:
+        for node in nodes:
+            node.wait_started()
+        v = view("--namespace", "wing1")
+
+        async def run():
+            client = await advertised(v.url, {f"/wing1/{t}" for t in PER_MODEL})
+            await client.receive_for(2.0)          # a few more looks at the graph
+            await client.close()
+            return client
+        topics = set(asyncio.run(run()).by_topic())
+    finally:
+        for node in nodes:
+            node.stop()
+    assert {f"/wing1/{t}" for t in PER_MODEL} | {"/clock", "/diagnostics"} <= topics
+    assert not {f"/{t}" for t in PER_MODEL} & topics        # the other harvester's own
+    assert "for /wing1/harvester_sim" in v.output
+
+
 def test_the_websocket_carries_the_nodes_cdr_bytes(harvester, view, probe):
     """Over the interval both receive, the client's payloads are the bytes a raw DDS
     subscriber gets (the wire bytes: even the alignment padding is as the node's
