@@ -25,6 +25,8 @@ import numpy as np
 from ..model.geometry import (FLAP_COLOUR, MAIN_COLOUR, NEGATIVE, POSITIVE, section_geometry,
                               section_label, voltage_colour)
 from ..model.system import ALPHA, V
+from matplotlib.patches import Rectangle
+
 from .section import SectionArtists
 from .style import NFOM_STYLE, NROM_STYLE, plt
 
@@ -172,7 +174,18 @@ class RunFigure:
             self.v_ax.legend(fontsize=7, loc="upper left")
         self.clock = self.fig.text(0.98, 0.985, "", ha="right", va="top", fontsize=9,
                                    family="monospace")
+        # the frames redraw only what moves: the section artists, the clock and the trace
+        # axes (whose ticks scroll) over a background drawn once
+        self._moving = [self.clock] + [a for s in self.sections.values() for a in s.artists]
+        for artist in self._moving:
+            artist.set_animated(True)
         self.fig.canvas.draw()
+        self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+        top = self.sections[names[0]].ax.get_tightbbox().y0 - 1     # below the sections
+        self._traces_area = Rectangle((0, 0), 1, top / self.fig.bbox.height,
+                                      transform=self.fig.transFigure, facecolor="white",
+                                      edgecolor="none")
+        self._traces_area.set_figure(self.fig)
 
     def draw(self, t: float) -> None:
         """Set every artist to simulated time ``t``."""
@@ -194,8 +207,15 @@ class RunFigure:
     def render(self, t: float) -> np.ndarray:
         """The frame at ``t`` as an (H, W, 3) uint8 RGB array."""
         self.draw(t)
-        self.fig.canvas.draw()
-        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+        canvas = self.fig.canvas
+        renderer = canvas.get_renderer()
+        canvas.restore_region(self._background)
+        self._traces_area.draw(renderer)
+        for ax in (self.v_ax, self.a_ax):
+            ax.draw(renderer)
+        for artist in self._moving:
+            artist.draw(renderer)
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
     def pixel(self, model: str, xz) -> np.ndarray:
         """Image (column, row) of drawing-plane points (..., 2) in ``model``'s section."""

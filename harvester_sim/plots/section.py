@@ -47,6 +47,9 @@ class SectionArtists:
                               markeredgecolor="black", linestyle="none", gid="hinge")
         self.text = ax.text(0.02, 0.03, "", transform=ax.transAxes, fontsize=8, va="bottom",
                             family="monospace")
+        self.artists = (self.main, self.flap, self.transducer, self.plunge, self.elastic_axis,
+                        self.hinge, self.text)
+        """What :meth:`update` moves (the rest of the axes stays as drawn)."""
 
     def update(self, g: SectionGeometry, voltage_scale: float, text: str = "") -> None:
         """Place every artist at the geometry ``g``; the transducer coloured by its
