@@ -66,19 +66,23 @@ class ViewServer:
                  host: str = "127.0.0.1", port: int = 8765, args=None, log=print):
         import foxglove
         import rclpy
+        from foxglove.websocket import Capability
+        from rclpy._rclpy_pybind11 import RCLError
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
-        from foxglove.websocket import Capability
 
         self.namespace = normalised_namespace(namespace)
         self.node_name = node
-        self.target = (self.namespace.rstrip("/") + "/" + node)
+        self.target = self.namespace.rstrip("/") + "/" + node
         self.log = log
         if not 0 <= int(port) <= 65535:
             raise ValueError(f"--port must lie in [0, 65535], got {port}")
         self.context = rclpy.Context()
-        rclpy.init(args=args, context=self.context,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=args, context=self.context,
+                       signal_handler_options=SignalHandlerOptions.NO)
+        except RCLError as exc:         # malformed --ros-args: rcl's reason, in one line
+            raise ValueError(str(exc).splitlines()[0]) from None
         self.node = rclpy.create_node(f"harvester_sim_view_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -93,7 +97,7 @@ class ViewServer:
         self.forwarded: collections.Counter = collections.Counter()
         self._wake = self.node.create_guard_condition(self._sync_subscriptions)
         self._parameters = None
-        self._seen_node = False
+        self._seen_node: bool | None = None             # None: not looked for yet
 
         self.fox = foxglove.Context()
         try:
@@ -126,8 +130,9 @@ class ViewServer:
             topics = self.node.get_publisher_names_and_types_by_node(
                 self.node_name, self.namespace)
         except NodeNameNonExistentError:
-            if self._seen_node:
-                self.log(f"{self.target} is gone; waiting for it to come back")
+            if self._seen_node is not False:
+                self.log(f"{self.target} is gone; waiting for it to come back" if self._seen_node
+                         else f"waiting for {self.target} to appear")
                 self._seen_node = False
             return
         if not self._seen_node:
