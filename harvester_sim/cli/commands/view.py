@@ -24,6 +24,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    try:
+        import foxglove  # noqa: F401 -- an optional dependency with colcon
+    except ImportError:
+        raise ValueError("view needs the foxglove-sdk package (pip install foxglove-sdk)") from None
     from ...ros.view import ViewServer
 
     if args.extra and args.extra[0] != "--ros-args":
