@@ -320,6 +320,7 @@ def test_soak_the_stream_keeps_up_and_the_node_keeps_its_deadlines(harvester, vi
     for topic, r in sorted(result.items()):
         print(f"  {topic:22} {r}")
     assert int(march["missed_deadlines"]) == 0, march
+    assert march.get("internal_errors", "0") == "0", march      # a failing callback, if counted
     for topic, r in result.items():
         if r.get("published", 0) >= 5:
             assert r["received"] >= 0.99 * r["published"], (topic, r)
