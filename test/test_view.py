@@ -259,6 +259,7 @@ def test_it_survives_an_abrupt_disconnect_and_garbage(harvester, view):
         await c.close()
     asyncio.run(run())
     assert v.proc.poll() is None, v.output
+    assert v.stop() == 0 and "stopped after forwarding" in v.output, v.output
 
 
 def _decoded(payloads, cls) -> list[str]:

@@ -15,10 +15,11 @@ the clients as error status messages, and the values sent back are the node's ow
 the request; changes made elsewhere (``ros2 param set``) reach the panel through
 ``/parameter_events``.
 
-Threads: the rclpy executor runs in the caller's thread (:meth:`ViewServer.spin`); the
-SDK calls the listener from its own threads. Subscriptions are created and destroyed in
-the executor thread (requests are queued and a guard condition wakes it); parameter
-requests wait for their service response, which the executor thread completes.
+Threads: rclpy's events executor (C++, far cheaper per message than the Python
+executors) runs in the caller's thread (:meth:`ViewServer.spin`); the SDK calls the
+listener from its own threads. Subscriptions are created and destroyed in the executor
+thread (a timer picks up what the clients asked for); parameter requests wait for their
+service response, which the executor thread completes.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ import time
 
 DEFAULT_NODE = "harvester_sim"
 DISCOVERY_PERIOD = 0.5      # s between looks at the ROS graph
+SYNC_PERIOD = 0.02          # s between looks at what the clients subscribe to
 SERVICE_TIMEOUT = 3.0       # s for a parameter request to the node
 SUBSCRIPTION_DEPTH = 100
 
@@ -68,7 +70,7 @@ class ViewServer:
         import rclpy
         from foxglove.websocket import Capability
         from rclpy._rclpy_pybind11 import RCLError
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
 
         self.namespace = normalised_namespace(namespace)
@@ -84,7 +86,7 @@ class ViewServer:
         except RCLError as exc:         # malformed --ros-args: rcl's reason, in one line
             raise ValueError(str(exc).splitlines()[0]) from None
         self.node = rclpy.create_node(f"harvester_sim_view_{os.getpid()}", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
 
         self._lock = threading.Lock()
@@ -95,7 +97,7 @@ class ViewServer:
         self._subscriptions: dict[str, object] = {}     # topic -> rclpy subscription
         self._wanted: set[str] = set()
         self.forwarded: collections.Counter = collections.Counter()
-        self._wake = self.node.create_guard_condition(self._sync_subscriptions)
+        self._changed = threading.Event()               # a client (un)subscribed
         self._parameters = None
         self._seen_node: bool | None = None             # None: not looked for yet
 
@@ -113,6 +115,7 @@ class ViewServer:
         self.node.create_subscription(ParameterEvent, "/parameter_events",
                                       self._on_parameter_event, 100)
         self.node.create_timer(DISCOVERY_PERIOD, self._discover)
+        self.node.create_timer(SYNC_PERIOD, self._sync_subscriptions)
 
     @property
     def url(self) -> str:
@@ -173,6 +176,9 @@ class ViewServer:
         import importlib
 
         from ..logs.ros2_profile import split_type
+        if not self._changed.is_set():
+            return
+        self._changed.clear()
         with self._lock:
             wanted = set(self._wanted)
         for topic in list(self._subscriptions):
@@ -215,7 +221,7 @@ class ViewServer:
                 self._wanted.add(topic)
             else:
                 self._wanted.discard(topic)
-        self._wake.trigger()
+        self._changed.set()
 
     def _client(self):
         from rclpy.parameter_client import AsyncParameterClient
