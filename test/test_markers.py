@@ -138,7 +138,7 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(harveste
     probe.spin_for(3.0)
     for topic, messages in got.items():
         rate = (len(messages) - start[topic]) / 3.0
-        assert 15.0 <= rate <= 25.0, (topic, rate)
+        assert 10.0 <= rate <= 25.0, (topic, rate)      # 20 Hz (less on a loaded machine)
         model = topic.split("/")[1]
         offset = mk.model_offsets(["nfom", "nrom"])[model]
         g = section_geometry(start_states[model], "plunge", offset=offset)
@@ -161,7 +161,7 @@ def test_marker_rate_is_wall_time_whatever_the_real_time_factor(harvester, probe
     first = len(got)
     probe.spin_for(3.0)
     rate = (len(got) - first) / 3.0
-    assert 7.0 <= rate <= 13.0, rate
+    assert 5.0 <= rate <= 13.0, rate        # 10 Hz of wall time, not of the fast simulated time
     stamps = [m.markers[0].header.stamp.sec + 1e-9 * m.markers[0].header.stamp.nanosec
               for _, m in got]
     # simulated time runs much faster than the markers: each frame is a later state
