@@ -1,9 +1,13 @@
 """view: serve a running harvester to Foxglove over the WebSocket protocol."""
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
+
+NICENESS = 10
+"""The view yields the CPU to the node: on a busy machine the stream lags, not the march."""
 
 
 def register(sub) -> None:
@@ -36,6 +40,7 @@ def run(args) -> int:
     def say(line: str) -> None:
         print(f"harvester-sim view: {line}", file=sys.stderr, flush=True)
 
+    os.nice(NICENESS)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
