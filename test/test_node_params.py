@@ -76,7 +76,7 @@ def test_mounting_keeps_the_mechanics_and_discharges_chi_keeps_the_voltage():
     live.apply(*live.candidate({"mounting": "pitch"}))
     np.testing.assert_array_equal(live.states["nfom"][:V], x[:V])
     assert live.states["nfom"][V] == 0.0
-    assert live.systems["nfom"].info["mounting"] == "pitch"
+    assert live.systems["nfom"].case.mounting == "pitch"
 
 
 def test_reduced_state_is_carried_through_the_full_state():
@@ -99,7 +99,7 @@ def test_staged_changes_are_relative_to_each_other():
     assert second[1] is not None                                 # so it rebuilds
     live.apply(*first)
     live.apply(*second)
-    assert live.systems["nfom"].info["u_star"] == 7.0
+    assert live.systems["nfom"].case.u_star == 7.0
 
 
 def test_simulated_time_follows_tau_step_by_step():

@@ -37,7 +37,7 @@ def rayleigh(u, gamma=2.0):
     """x'' + x = mu x' - gamma x'^3, mu = u - 1: Hopf at u = 1, cycle x ~ A cos t with
     A^2 = 4 mu / (3 gamma) to leading order (averaging)."""
     return PolynomialSystem(a=[[0.0, 1.0], [-1.0, u - 1.0]], g=[[0.0], [1.0]], p=[[0.0, 1.0]],
-                            coeffs=[[-gamma, 0.0]], info={"u_star": u})
+                            coeffs=[[-gamma, 0.0]])
 
 
 def test_rayleigh_oscillator_normal_form_and_shooting_match_averaging():
@@ -66,8 +66,7 @@ def test_subcritical_hopf_fold_located_where_averaging_puts_it():
     (averaging: mu + (3/4) gamma A^2 - (5/8) delta A^4 = 0)."""
     gamma, delta = 0.2, 1.0
     family = lambda u: PolynomialSystem(a=[[0.0, 1.0], [-1.0, u - 1.0]], g=[[0.0], [1.0]],
-                                        p=[[0.0, 1.0]], coeffs=[[gamma, -delta]],
-                                        info={"u_star": u})
+                                        p=[[0.0, 1.0]], coeffs=[[gamma, -delta]])
     hopf, branches, _ = branch_from_hopf(family, 1.02, u_min=0.5, u_max=2.0, max_dp=0.002)
     assert hopf.type == "subcritical" and hopf.lyapunov > 0
     (branch,) = branches

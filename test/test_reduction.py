@@ -154,7 +154,7 @@ def test_matrix_free_cubic_equals_the_structured_projection(treatment, spec):
     scale = np.abs(system.nonlinear(z)).max()
     assert np.abs(cubic(z) - system.nonlinear(z)).max() < 1e-12 * max(scale, 1.0)
     # the exact cubic of this model, W^T [0; -M^-1 e_alpha k_alpha beta_alpha alpha^3; 0]
-    u_c = system.info["u_cubic"]
+    u_c = system.case.u_cubic
     mats = matrices(u_c, harvester=CASE)
     col = np.zeros(15)
     col[3:6] = -np.linalg.inv(mats.M)[:, ALPHA] * 100.0 / u_c ** 2
@@ -204,7 +204,7 @@ def test_nrom_contract():
     assert system.n == 4 and system.basis.shape == (15, 4) and system.projector.shape == (4, 15)
     for key, value in {"model": "nrom", "treatment": "reproject", "basis": "critical,second",
                        "u_ref": 7.0, "u_star": 7.5, "mounting": "plunge", "chi": 0.2, "r": 1.0}.items():
-        assert system.info[key] == value
+        assert getattr(system.case, key) == value
     # the operator is Eq. (areproj) at 7.5: its growth rate is the paper's (tab:linear)
     row = next(r for r in load()["tab:linear"]["rows"] if r["u_star"] == "7.50")
     assert Printed(row["reproject"]).agrees(np.linalg.eigvals(system.a).real.max())
@@ -217,7 +217,7 @@ def test_nrom_contract():
     # (the projected springs are checked by what they compute, against the matrix-free
     # Fréchet cubic, in test_matrix_free_cubic_equals_the_structured_projection)
     pitch = nrom(7.5, Harvester("pitch", 0.5, 10.0), basis="critical,electrical")
-    assert pitch.n == 4 and pitch.info["mounting"] == "pitch"
+    assert pitch.n == 4 and pitch.case.mounting == "pitch"
     assert nrom(7.5, BASELINE, basis="critical,second").full_dim == 14
 
 

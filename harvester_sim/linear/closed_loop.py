@@ -118,9 +118,9 @@ class FlapFeedback:
         return check_u_star(u_star) * self.omega_alpha / self.sample_rate
 
     def _system_period(self, system: PolynomialSystem) -> float:
-        if "u_star" not in system.info:
-            raise ValueError("a sampled loop needs the system's U* (info['u_star']) for its period")
-        return self.period(system.info["u_star"])
+        if system.case is None:
+            raise ValueError("a sampled loop needs the system's U* (its case) for its period")
+        return self.period(system.case.u_star)
 
     def loop_matrix(self, system: PolynomialSystem) -> np.ndarray:
         """The closed-loop matrix: A - b k^T (continuous), or the discrete transition."""

@@ -1,4 +1,4 @@
-"""Limit cycles by the paper's block march (Section 4, MODEL.md 4 "NFOM march").
+"""Limit cycles by the paper's block march (Section 4; docs/model.md section 5, "NFOM march").
 
 All cases march together, one block of ``block_steps`` Heun steps at a time, each block
 recording the largest pitch amplitude max|alpha| (alpha of the reconstructed full state).
@@ -29,19 +29,18 @@ growth rate (decayed although A grows, a cycle although A is stable) carries a
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..model.parameters import check_real
-from ..model.system import ALPHA, V, PolynomialSystem
+from ..model.system import ALPHA, CASE_KEYS, V, Case, PolynomialSystem
 from . import initial_state
 from .kernel import advance, step_operators
 from .measure import PERIOD_TWO_TOL, measure_cycle
 from .stability import (DIVERGED, StabilityError, StepGuard, march_stable, needs_alpha_only,
                         spring_amplitude)
 
-STATUSES = ("converged", "decayed", "unconverged", "period-two", "diverged")
 LCO_KEYS = ("status", "alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
             "mean_power_ref", "growth_rate", "blocks")
 _MEASURED = LCO_KEYS[1:9]
@@ -61,8 +60,9 @@ class LcoResult:
     mean_power_ref, crest_factor) are None when the case decayed. ``growth_rate`` is
     max Re eig of the system's linear operator; ``blocks`` the blocks marched;
     ``substeps`` the most Heun sub-steps per step the march needed (1: dt as asked);
-    ``warning`` says why a status is doubtful (None when it is not); ``history``
-    {"t", "x"} (times and full states of the last block) with keep_history.
+    ``warning`` says why a status is doubtful (None when it is not); ``case`` the
+    system's :class:`~harvester_sim.model.system.Case`; ``history`` {"t", "x"} (times
+    and full states of the last block) with keep_history.
     """
 
     status: str
@@ -80,7 +80,7 @@ class LcoResult:
     cycles: int | None = None
     substeps: int = 1
     warning: str | None = None
-    info: dict = field(default_factory=dict)
+    case: Case | None = None
     history: dict | None = None
 
     def as_dict(self) -> dict:
@@ -89,9 +89,8 @@ class LcoResult:
         out = {key: getattr(self, key) for key in LCO_KEYS}
         for key in ("crest_factor", "cycles", "substeps", "warning"):
             out[key] = getattr(self, key)
-        for key in ("model", "treatment", "basis", "u_ref", "u_star", "mounting", "chi", "r"):
-            if key in self.info:
-                out[key] = self.info[key]
+        if self.case is not None:
+            out.update(self.case.as_dict(CASE_KEYS))
         return out
 
 
@@ -204,7 +203,7 @@ def find_lcos(systems: list[PolynomialSystem], x0=None, *, dt: float = 0.05,
         for i in np.flatnonzero(done & np.isin(status, ("decayed", "diverged"))):
             c = active[i]
             results[c] = LcoResult(status[i], growth[c], block, substeps=int(most[c]),
-                                   warning=failed.get(c), info=dict(systems[c].info))
+                                   warning=failed.get(c), case=systems[c].case)
         cycle = np.flatnonzero(done & ~np.isin(status, ("decayed", "diverged")))
         for mm in np.unique(used[cycle]) if cycle.size else ():
             same = cycle[used[cycle] == mm]
@@ -268,15 +267,17 @@ def _measure_block(ops, systems, cases, start, status, block, block_steps, dt, m
     t = dt * ((block - 1) * block_steps + np.arange(1, block_steps + 1))
     for j, c in enumerate(cases):
         system = systems[c]
+        if system.case is None:
+            raise ValueError("measuring a limit cycle needs the system's case (mounting, chi, "
+                             "r): build it with nfom() or nrom()")
+        case = system.case
         x_full = system.reconstruct(marched[c] if c in marched else samples[:, column[j]])
-        info = system.info
-        mounting = info.get("mounting", "plunge" if system.full_dim == 15 else "none")
-        ref = x_full[:, V] if mounting != "none" else x_full[:, ALPHA]
+        ref = x_full[:, V] if case.mounting != "none" else x_full[:, ALPHA]
         ups = np.count_nonzero((ref[:-1] < 0.0) & (ref[1:] >= 0.0))
-        m_ = measure_cycle(t, x_full, chi=info.get("chi", 0.0), r=info.get("r", 1.0),
-                           mounting=mounting, period_two_tol=period_two_tol,
+        m_ = measure_cycle(t, x_full, chi=case.chi, r=case.r, mounting=case.mounting,
+                           period_two_tol=period_two_tol,
                            refine=ups > 0 and block_steps / ups < PAPER_MEASURE_STEPS)
-        res = LcoResult(status[j], growth[c], block, info=dict(info))
+        res = LcoResult(status[j], growth[c], block, case=case)
         if m_ is not None:
             if res.status == "converged" and m_["period_two"]:
                 res.status = "period-two"

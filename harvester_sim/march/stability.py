@@ -168,9 +168,10 @@ def describe(system: PolynomialSystem, dt: float, amplitude=0.0) -> str:
     m = substeps_for(limit, dt)
     if m == 1:
         return ""
+    described = {} if system.case is None else system.case.as_dict(
+        ("model", "u_star", "mounting", "chi", "r"))
     case = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
-                     for k, v in system.info.items() if k in ("model", "u_star", "mounting",
-                                                              "chi", "r"))
+                     for k, v in described.items())
     return (f"dtau = {dt:g} is {_WHY[why]} the eigenvalue {lam.real:.4g}{lam.imag:+.4g}i of "
             f"{what} ({case}): steps up to {limit:.4g} are allowed, a march needs {m} "
             f"sub-steps of dtau/{m}")

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .parameters import Aerodynamics, Harvester, Section, check_u_star
-from .system import FLAP_MOMENT, GUST, PolynomialSystem
+from .system import FLAP_MOMENT, GUST, Case, PolynomialSystem
 from .theodorsen import theodorsen_constants
 
 _DOF = {"plunge": 0, "pitch": 1, "flap": 2}
@@ -191,9 +191,8 @@ def nfom(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerod
     for col, dof in enumerate(active):
         g[3:6, col] = -Minv[:, dof]
         p[col, dof] = 1.0
-    info = {"model": "nfom", "u_star": u, "mounting": harvester.mounting,
-            "chi": harvester.chi, "r": harvester.r}
-    return PolynomialSystem(a=A, g=g, p=p, coeffs=poly[active], powers=(3, 5), info=info,
+    case = Case("nfom", u, harvester.mounting, harvester.chi, harvester.r)
+    return PolynomialSystem(a=A, g=g, p=p, coeffs=poly[active], powers=(3, 5), case=case,
                             b=_input_matrix(mats, harvester))
 
 

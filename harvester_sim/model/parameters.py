@@ -2,15 +2,18 @@
 
 Every value object checks itself on construction and raises ``ValueError`` with a
 one-line message, so a bad input never reaches the matrices. The defaults are the
-paper's values (Section 2 of the paper, MODEL.md section 1).
+paper's values (Section 2 of the paper, docs/model.md section 1).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 MOUNTINGS = ("plunge", "pitch", "flap")
 """Degrees of freedom that can carry the transducer; ``"none"`` disables it."""
+TREATMENTS = ("expand", "reproject")
+"""The velocity treatments of a reduced operator: Eq. (aexp) and Eq. (areproj)."""
+TREATMENT_EQUATIONS = {"expand": "Eq. (aexp)", "reproject": "Eq. (areproj)"}
 
 
 def check_real(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
@@ -45,7 +48,7 @@ def check_mounting(mounting) -> str:
 
 
 class _Validated:
-    """Mixin: validate every float field on construction; ``with_`` returns a copy."""
+    """Mixin: validate every float field on construction."""
 
     _positive: tuple[str, ...] = ()
     _nonnegative: tuple[str, ...] = ()
@@ -57,9 +60,6 @@ class _Validated:
                                    positive=f.name in self._positive,
                                    nonnegative=f.name in self._nonnegative)
                 object.__setattr__(self, f.name, value)
-
-    def with_(self, **changes):
-        return replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -124,7 +124,7 @@ class Aerodynamics(_Validated):
 
     @property
     def s(self) -> float:
-        """S = psi1 eps1 + psi2 eps2 (MODEL.md section 1)."""
+        """S = psi1 eps1 + psi2 eps2 (docs/model.md section 1)."""
         return self.psi1 * self.eps1 + self.psi2 * self.eps2
 
 
@@ -149,9 +149,6 @@ class Harvester:
     @property
     def enabled(self) -> bool:
         return self.mounting != "none"
-
-    def with_(self, **changes):
-        return replace(self, **changes)
 
 
 BASELINE = Harvester(mounting="none")

@@ -1,6 +1,6 @@
-"""The one system type shared by the NFOM and every NROM.
+"""The one system type shared by the NFOM and every NROM, and the case it was built for.
 
-Both models have the form (DESIGN.md; Eqs. (fom) and (reduced))
+Both models have the form (Eqs. (fom) and (reduced), docs/model.md sections 3-4)
 
     x' = A x + sum_k g_k s_k(p_k . x) + B u(tau),     s_k(y) = sum_j c_kj y**powers[j]
 
@@ -10,18 +10,22 @@ for a reduced model), ``coeffs`` (k, len(powers)) the spring polynomial. ``b`` (
 the input matrix of the external inputs u = (w_g, u_delta) (:data:`INPUT_NAMES`; W^T B
 for a reduced model), see :func:`harvester_sim.model.input_matrix`. Everything downstream
 (march, measurement, node, log, orbits, linear analyses) takes a ``PolynomialSystem`` and
-never asks which model it is.
+never asks which model it is; what it needs to know of the physics (the mounting, chi
+and r that turn v into power, U* for time in seconds) it reads from the typed
+:class:`Case` in ``system.case``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, fields
+from types import MappingProxyType
 
 import numpy as np
+
+from .parameters import TREATMENTS, Harvester, check_real, check_u_star
 
 # Layout of the full (NFOM) state x = (xi, alpha, delta, xi', alpha', delta', w1..w8, v).
 XI, ALPHA, DELTA = 0, 1, 2
 XI_DOT, ALPHA_DOT, DELTA_DOT = 3, 4, 5
-LAGS = slice(6, 14)
 V = 14
 FULL_STATE_NAMES = ("xi", "alpha", "delta", "xi_dot", "alpha_dot", "delta_dot",
                     "w1", "w2", "w3", "w4", "w5", "w6", "w7", "w8", "v")
@@ -29,6 +33,67 @@ FULL_STATE_NAMES = ("xi", "alpha", "delta", "xi_dot", "alpha_dot", "delta_dot",
 # up)/U and the flap hinge moment u_delta = M_delta / K_delta (see model.nfom).
 GUST, FLAP_MOMENT = 0, 1
 INPUT_NAMES = ("gust", "flap_moment")
+MODELS = ("nfom", "nrom")
+CASE_KEYS = ("model", "treatment", "basis", "u_ref", "u_star", "mounting", "chi", "r")
+"""The fields of a case that every result reports (the ``lco`` JSON keys of the case)."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """The physics case of a system: which model, at which U*, with which transducer.
+
+    ``model`` is "nfom" or "nrom"; ``mounting``, ``chi`` and ``r`` the harvester
+    (Eqs. (circuit) and (groups); mounting "none" for the 14-state baseline). An NROM
+    adds its ``treatment`` (Eq. (aexp) "expand" or Eq. (areproj) "reproject"), ``basis``
+    (the mode sets), ``u_ref`` (the construction point), ``q`` (its states), ``order``
+    (K of Eq. (aexp)) and ``u_cubic`` (the U* of its cubic); these are None for the NFOM.
+    Every field is validated on construction.
+    """
+
+    model: str
+    u_star: float
+    mounting: str
+    chi: float
+    r: float
+    treatment: str | None = None
+    basis: str | None = None
+    u_ref: float | None = None
+    q: int | None = None
+    order: int | None = None
+    u_cubic: float | None = None
+
+    def __post_init__(self):
+        if self.model not in MODELS:
+            raise ValueError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
+        harvester = Harvester(self.mounting, self.chi, self.r)   # validates the harvester
+        object.__setattr__(self, "mounting", harvester.mounting)
+        object.__setattr__(self, "chi", harvester.chi)
+        object.__setattr__(self, "r", harvester.r)
+        object.__setattr__(self, "u_star", check_u_star(self.u_star))
+        if self.treatment is not None and self.treatment not in TREATMENTS:
+            raise ValueError(f"treatment must be one of {', '.join(TREATMENTS)}, "
+                             f"got {self.treatment!r}")
+        for name in ("u_ref", "u_cubic"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, check_real(name, getattr(self, name),
+                                                          positive=True))
+
+    @property
+    def harvester(self) -> Harvester:
+        """The transducer of the case (mounting, chi, r)."""
+        return Harvester(self.mounting, self.chi, self.r)
+
+    @property
+    def power_factor(self) -> float | None:
+        """chi / r, the factor of v^2 in the harvested power (Eq. (power)); None without a
+        transducer (mounting none)."""
+        return self.chi / self.r if self.mounting != "none" else None
+
+    def as_dict(self, keys=None) -> dict:
+        """The fields that apply (not None), in field order; only ``keys`` when given
+        (e.g. :data:`CASE_KEYS`)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if getattr(self, f.name) is not None and (keys is None or f.name in keys)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +109,9 @@ class PolynomialSystem:
     powers : odd powers of the spring polynomials (3, 5 for Eq. (nonlin)).
     basis : (N, n) reconstruction x_full = basis @ z; identity (None) for the NFOM.
     projector : (n, N) projection z = projector @ x_full (W^T for an NROM); None for the NFOM.
-    info : case description (model, u_star, mounting, chi, r, ...), for logs and output.
+    case : the :class:`Case` the system was built for (:func:`~harvester_sim.model.nfom`
+        and :func:`~harvester_sim.reduction.nrom` set it); None for a system that stands
+        for no harvester case (an analytic test oscillator, say).
     b : (n, m) input matrix of x' = ... + B u; None for a system without inputs (m = 0).
     """
 
@@ -55,7 +122,7 @@ class PolynomialSystem:
     powers: tuple[int, ...] = (3, 5)
     basis: np.ndarray | None = None
     projector: np.ndarray | None = None
-    info: dict = field(default_factory=dict)
+    case: Case | None = None
     b: np.ndarray | None = None
 
     def __post_init__(self):
@@ -83,6 +150,13 @@ class PolynomialSystem:
                 raise ValueError(f"projector must have shape ({n}, {self.full_dim}), got {proj.shape}")
             proj.setflags(write=False)
             object.__setattr__(self, "projector", proj)
+        if self.case is not None and not isinstance(self.case, Case):
+            raise ValueError(f"case must be a Case, got {type(self.case).__name__}")
+
+    @property
+    def info(self):
+        """The case as a read-only mapping (:meth:`Case.as_dict`; empty without a case)."""
+        return MappingProxyType({} if self.case is None else self.case.as_dict())
 
     @property
     def n(self) -> int:
@@ -139,9 +213,6 @@ class PolynomialSystem:
         """System coordinates of a full state (z = W^T x for an NROM, Eq. (reduced))."""
         x_full = np.asarray(x_full, dtype=float)
         return x_full if self.projector is None else x_full @ self.projector.T
-
-    def with_info(self, **info) -> "PolynomialSystem":
-        return replace(self, info={**self.info, **info})
 
     def eigenvalues(self) -> np.ndarray:
         """Spectrum of the linear part A."""

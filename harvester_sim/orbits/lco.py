@@ -1,5 +1,5 @@
 """Limit cycles by shooting for one case (``harvester-sim lco --method shooting``), and the
-orbit analysis behind a marched result (the cross-check of issue 8).
+orbit analysis behind a marched result (:func:`crosscheck`).
 
 :func:`lco_shooting` needs only the system: it starts from a short RK4 march from the
 paper's initial condition (or from ``guess``, or, given the family ``build``, from the
@@ -13,7 +13,7 @@ import numpy as np
 
 from ..march import initial_state
 from ..march.measure import upward_crossings
-from ..model.system import ALPHA, PolynomialSystem
+from ..model.system import ALPHA, CASE_KEYS, PolynomialSystem
 from . import floquet
 from .flow import STEP, flow
 from .shooting import Orbit, ShootingError, solve
@@ -67,10 +67,10 @@ def find_orbit(system: PolynomialSystem, *, guess=None, build=None, step: float 
         x0, period = (guess.x0, guess.period) if isinstance(guess, Orbit) else guess
         candidates.append(("guess", np.asarray(x0, dtype=float), float(period)))
     orbit = None
-    if build is not None and guess is None:
+    if build is not None and guess is None and system.case is not None:
         try:
-            orbit = _from_hopf(build, float(system.info["u_star"]))
-        except (ShootingError, ValueError, KeyError):
+            orbit = _from_hopf(build, system.case.u_star)
+        except (ShootingError, ValueError):
             orbit = None
         if orbit is not None and orbit.stable:
             return orbit, "converged"
@@ -117,9 +117,8 @@ def orbit_dict(orbit: Orbit | None, status: str, system: PolynomialSystem) -> di
                    stable=orbit.stable, symmetric=orbit.symmetric,
                    leading_multiplier=[orbit.leading.real, orbit.leading.imag],
                    decay_time=orbit.decay_time)
-    for key in ("model", "treatment", "basis", "u_ref", "u_star", "mounting", "chi", "r"):
-        if key in system.info:
-            out[key] = system.info[key]
+    if system.case is not None:
+        out.update(system.case.as_dict(CASE_KEYS))
     return out
 
 

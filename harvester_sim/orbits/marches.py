@@ -57,7 +57,8 @@ def march_attractors(systems: list[PolynomialSystem], x0=None, *, settle: float 
         times, peaks = cycle_peaks(t, alpha)
         k = period_multiple(peaks, rtol) if peaks.size else None
         levels = np.sort(peaks[:k]) if k else np.sort(peaks)
-        out.append({"u_star": system.info.get("u_star"), "period_multiple": k,
+        out.append({"u_star": None if system.case is None else system.case.u_star,
+                    "period_multiple": k,
                     "levels_deg": levels.tolist(), "alpha_max_deg": float(alpha.max()),
                     "alpha_min_deg": float(alpha.min()),
                     "cycle": float(np.diff(times).mean()) if times.size > 1 else None,
@@ -71,22 +72,3 @@ def alternation_decay(peak_times: np.ndarray, peaks: np.ndarray) -> float:
     d = np.abs(np.diff(peaks))
     slope = np.polyfit(peak_times[1:], np.log(d), 1)[0]
     return float(-1.0 / slope)
-
-
-def largest_lyapunov_exponent(system: PolynomialSystem, x0, *, time: float = 20000.0,
-                              chunk: float = 100.0, transient: float = 10000.0) -> float:
-    """Largest Lyapunov exponent per unit tau (Benettin: the variational flow of
-    :mod:`.flow` renormalised every ``chunk``), after ``transient`` time units. About 0 on
-    a limit cycle, negative at an equilibrium, positive on a chaotic attractor."""
-    from .flow import flow
-    x, _, _ = flow(system, np.asarray(x0, dtype=float), transient)
-    v = np.ones(system.n) / np.sqrt(system.n)
-    total = 0.0
-    n = int(round(time / chunk))
-    for _ in range(n):
-        x, phi, _ = flow(system, x, chunk, variational=True)
-        v = phi @ v
-        norm = np.linalg.norm(v)
-        total += np.log(norm)
-        v /= norm
-    return float(total / (n * chunk))

@@ -44,7 +44,7 @@ class Orbit:
 
     @property
     def u_star(self) -> float | None:
-        return self.system.info.get("u_star")
+        return None if self.system.case is None else self.system.case.u_star
 
     @property
     def multipliers(self) -> np.ndarray:
@@ -101,17 +101,16 @@ class Orbit:
         from ..model import power_reference_factor
         _, z = self.trajectory()
         x = self.system.reconstruct(z[:-1])
-        info = self.system.info
+        case = self.system.case
         out = {"alpha_deg": np.degrees(_peak(np.abs(x[:, ALPHA]))),
                "alpha_min_deg": np.degrees(-_peak(-x[:, ALPHA])),
                "xi": _peak(np.abs(x[:, XI])),
                "delta_deg": np.degrees(_peak(np.abs(x[:, DELTA]))),
                "period": self.period, "omega": 2.0 * np.pi / self.period}
-        if x.shape[1] > V and info.get("mounting", "none") != "none":
-            chi, r = info["chi"], info["r"]
+        if x.shape[1] > V and case is not None and case.mounting != "none":
             out["v"] = _peak(np.abs(x[:, V]))
-            out["mean_power"] = chi * float(np.mean(x[:, V] ** 2)) / r
-            out["mean_power_ref"] = out["mean_power"] * power_reference_factor(info["mounting"])
+            out["mean_power"] = case.chi * float(np.mean(x[:, V] ** 2)) / case.r
+            out["mean_power_ref"] = out["mean_power"] * power_reference_factor(case.mounting)
         else:
             out.update(v=None, mean_power=None, mean_power_ref=None)
         out = {k: (float(v) if v is not None else None) for k, v in out.items()}

@@ -10,7 +10,7 @@ velocity treatment). The gust reaches the retained modes through the w7/w8 compo
 of their left eigenvectors. The general matrix-free C_r of :mod:`.frechet` equals this form for a cubic F
 (checked in the tests) and is available from :func:`reduced_cubic`.
 
-Conventions (MODEL.md section 4, the paper's defaults): the cubic is taken at U*_ref
+Conventions (docs/model.md section 4.1, the paper's defaults): the cubic is taken at U*_ref
 under Eq. (aexp) and at the marched U* under Eq. (areproj) (``cubic_at=None``), and the
 eigenvalue derivatives use five-point stencils with ``fd_step`` = 0.05.
 """
@@ -23,6 +23,7 @@ import numpy as np
 
 from ..model import (Aerodynamics, Harvester, PolynomialSystem, Section, check_u_star,
                      input_matrix, jacobian, nfom)
+from ..model.system import Case
 from ..model.parameters import check_real
 from .basis import Basis, modal_basis, parse_basis
 from .frechet import DEFAULT_STEP, SymmetricCubic, cubic_operator
@@ -126,22 +127,21 @@ def nrom(u_star: float, harvester: Harvester = Harvester(), *, basis="critical,s
     u_cubic = _cubic_u(treatment, cubic_at, u, red.u_ref)
     full = nfom(u_cubic, section, aero, harvester)
     V, W = red.basis.V, red.basis.W
-    info = {"model": "nrom", "treatment": treatment, "basis": red.basis.spec, "q": red.basis.q,
-            "u_ref": red.u_ref, "u_star": u, "order": int(order), "u_cubic": u_cubic,
-            "mounting": harvester.mounting, "chi": harvester.chi, "r": harvester.r}
+    case = Case("nrom", u, harvester.mounting, harvester.chi, harvester.r, treatment=treatment,
+                basis=red.basis.spec, u_ref=red.u_ref, q=red.basis.q, order=int(order),
+                u_cubic=u_cubic)
     b = W.T @ input_matrix(u, section, aero, harvester)
     return PolynomialSystem(a=a_r, g=W.T @ full.g, p=full.p @ V, coeffs=full.coeffs,
-                            powers=full.powers, basis=V, projector=W.T, info=info, b=b)
+                            powers=full.powers, basis=V, projector=W.T, case=case, b=b)
 
 
 def reduced_cubic(system: PolynomialSystem, section: Section = Section(),
                   aero: Aerodynamics = Aerodynamics(), step: float = DEFAULT_STEP) -> SymmetricCubic:
     """The general matrix-free C_r of Eq. (reduced) for an NROM built by :func:`nrom`,
-    from the NFOM residual at the NROM's cubic U* (``system.info["u_cubic"]``);
+    from the NFOM residual at the NROM's cubic U* (``system.case.u_cubic``);
     ``section`` and ``aero`` must be those the NROM was built with."""
-    info = system.info
-    if info.get("model") != "nrom":
+    case = system.case
+    if case is None or case.model != "nrom":
         raise ValueError("reduced_cubic needs an NROM built by nrom()")
-    harvester = Harvester(info["mounting"], info["chi"], info["r"])
-    full = nfom(info["u_cubic"], section, aero, harvester)
+    full = nfom(case.u_cubic, section, aero, case.harvester)
     return cubic_operator(full.rhs, system.basis, system.projector.T, step)

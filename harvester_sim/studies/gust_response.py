@@ -80,11 +80,10 @@ def _check(kind, method, amplitude, k, duration, dt):
 
 
 def _power_factor(system: PolynomialSystem) -> float | None:
-    """chi / r of the transducer, None without one (mounting none)."""
-    info = system.info
-    if system.full_dim <= V or info.get("mounting", "none") == "none":
+    """chi / r of the transducer, None without one (mounting none, or no case)."""
+    if system.full_dim <= V or system.case is None:
         return None
-    return info["chi"] / info["r"]
+    return system.case.power_factor
 
 
 def _quantities(x_full: np.ndarray, factor: float | None) -> dict:
@@ -106,7 +105,8 @@ def gust_response(system: PolynomialSystem, kind: str, *, amplitude: float = 0.0
         raise ValueError("a dryden gust needs the turbulence (intensity, length scale)")
     growth = float(np.linalg.eigvals(system.a).real.max())
     if growth >= 0.0:
-        raise ValueError(f"U* = {system.info.get('u_star')} is at or above the flutter boundary "
+        u_star = None if system.case is None else system.case.u_star
+        raise ValueError(f"U* = {u_star} is at or above the flutter boundary "
                          f"(growth rate {growth:+.3g}): the linear gust response is unbounded; "
                          f"for the limit cycle in turbulence use lco --gust dryden")
     if system.inputs <= GUST:

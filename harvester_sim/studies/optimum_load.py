@@ -17,6 +17,7 @@ numpy/scipy only.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -32,7 +33,6 @@ FLATNESS_FACTORS = (0.9, 1.1)
 """r* (1 -+ 10 %): where the flatness of the curve is reported."""
 BRACKET_FACTOR = 2.0
 """Factor on r between the points of the bracketing walk."""
-CURVE_KEYS = ("r", "mean_power", "mean_power_ref", "relative")
 
 
 class LoadCurve:
@@ -143,7 +143,7 @@ def optimum_load(u_star: float = 7.0, mounting: str = "plunge", chi: float = 0.2
         raise ValueError(f"points must be an integer >= 2, got {points!r}")
     xtol = check_real("xtol", xtol, positive=True)
     if build is None:
-        build = lambda r: nfom(u_star, harvester=harvester.with_(r=r))   # noqa: E731
+        build = lambda r: nfom(u_star, harvester=replace(harvester, r=r))   # noqa: E731
 
     curve = LoadCurve(build)
     power = lambda x: curve.power(math.exp(x))      # noqa: E731  (in x = ln r)
@@ -180,7 +180,7 @@ def optimum_load(u_star: float = 7.0, mounting: str = "plunge", chi: float = 0.2
             lambda x: power(x) / p_star - (1.0 - tolerance), x_star, out, xtol=xtol)))
     return {
         "u_star": u_star, "mounting": mounting, "chi": harvester.chi,
-        "model": curve.orbit(r_star).system.info.get("model", "nfom"),
+        "model": curve.orbit(r_star).system.case.model,
         "unimodal": _unimodal([row(x) for x in sorted(xs + [x_star])]),
         "r_star": r_star, "at_bound": x_star in (lo, hi),
         **{k: best[k] for k in ("mean_power", "mean_power_ref", "alpha_deg", "v", "period",

@@ -120,8 +120,8 @@ def basis_table(bases=BASES, *, u_star: float = U_REF, harvester: Harvester = CA
     paper = _paper_rows("tab:basis", key="basis")
     rows = []
     for b, s, r in zip(bases, systems[1:], res[1:]):
-        prow = paper.get(s.info["basis"], {})
-        rows.append({"basis": s.info["basis"], "q": s.n, "status": r.status,
+        prow = paper.get(s.case.basis, {})
+        rows.append({"basis": s.case.basis, "q": s.n, "status": r.status,
                      "errors": relative_errors(r, res[0]), "paper": prow.get("errors"),
                      "paper_q": prow.get("q")})
     return {"u_star": u_star, "u_ref": u_ref, "nfom_status": res[0].status, "rows": rows}

@@ -76,12 +76,12 @@ def turbulent_lco(system: PolynomialSystem, dryden: Dryden, seed: int, *, durati
     dt = check_real("dt", dt, positive=True)
     if isinstance(bins, bool) or int(bins) != bins or bins < 1:
         raise ValueError(f"bins must be an integer >= 1, got {bins!r}")
-    info = system.info
-    if info.get("mounting", "none") == "none" or system.full_dim <= V:
+    case = system.case
+    if case is None or case.mounting == "none" or system.full_dim <= V:
         raise ValueError("the harvested power needs a transducer (mounting is 'none')")
     if system.inputs <= GUST:
         raise ValueError("the system has no gust input")
-    factor = info["chi"] / info["r"]
+    factor = case.power_factor
     n_settle, n_keep = int(round(settle / dt)), int(round(duration / dt))
     if n_keep < 2 * 20:
         raise ValueError(f"duration {duration:g} is too short for statistics at dt = {dt:g}")
@@ -89,7 +89,7 @@ def turbulent_lco(system: PolynomialSystem, dryden: Dryden, seed: int, *, durati
     calm = _march(system, dt, n_settle, n_keep)
     tau = dt * (n_settle + 1 + np.arange(n_keep))
     sl = slice(None, None, history_every)
-    return {"u_star": info.get("u_star"), "dt": dt, "settle": settle, "duration": duration,
+    return {"u_star": case.u_star, "dt": dt, "settle": settle, "duration": duration,
             "gust": {"kind": "dryden", "intensity": dryden.intensity,
                      "length_scale": dryden.length_scale, "seed": seed,
                      "sample_std": float(np.std(turbulent["w_g"]))},

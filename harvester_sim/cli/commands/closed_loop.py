@@ -109,7 +109,7 @@ def lco_amplitude(system, state: str) -> float:
     from ...model.system import FULL_STATE_NAMES
     result = find_lco(system, keep_history=True)
     if result.history is None:
-        raise ValueError(f"no limit cycle at U* = {system.info['u_star']:g} ({result.status}); "
+        raise ValueError(f"no limit cycle at U* = {system.case.u_star:g} ({result.status}); "
                          f"choose an --lco-u-star above flutter")
     return float(abs(result.history["x"][:, FULL_STATE_NAMES.index(state)]).max())
 

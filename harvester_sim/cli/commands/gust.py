@@ -47,7 +47,7 @@ def _dryden(args):
 
 
 def _case_title(args, system) -> str:
-    return (f"{system.info['model'].upper()} at U* = {system.info['u_star']:g}, mounting "
+    return (f"{system.case.model.upper()} at U* = {system.case.u_star:g}, mounting "
             f"{args.mounting}, chi = {args.chi:g}, r = {args.r:g}")
 
 
@@ -65,7 +65,7 @@ def run_gust_response(args) -> int:
         from ...plots.style import save
         save(fig_gust_response(result, title), args.plot)
     payload = {key: value for key, value in result.items() if key != "history"}
-    payload["case"] = dict(system.info)
+    payload["case"] = system.case.as_dict()
     return emit(args, payload, lambda: _gust_text(title, result))
 
 
@@ -124,7 +124,7 @@ def run_turbulent_lco(args) -> int:
         system = system_from(args, u, harvester)
         result = turbulent_lco(system, _dryden(args), args.seed, duration=args.duration,
                                settle=args.settle, dt=args.dt, bins=args.bins)
-        title = (f"{system.info['model'].upper()} limit cycle in Dryden turbulence at U* = {u:g} "
+        title = (f"{system.case.model.upper()} limit cycle in Dryden turbulence at U* = {u:g} "
                  f"(sigma_w/U = {args.intensity:g}, L_w/b = {args.length_scale:g}, seed {args.seed})")
         if args.plot:
             from ...plots.gust import fig_turbulent_lco
