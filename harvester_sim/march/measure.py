@@ -1,4 +1,5 @@
-"""Limit-cycle measurement on a window of samples (paper Section 4, MODEL.md 4).
+"""Limit-cycle measurement on a window of samples (paper Section 4; docs/model.md
+section 5, "LCO measurement"), and the relative errors of one measurement against another.
 
 The window runs between the first and the last upward zero crossing of the voltage (of
 the pitch when there is no harvester): period = window / whole cycles, omega0 =
@@ -20,6 +21,10 @@ Two ways to take them:
 A window whose per-cycle pitch or reference peaks, or cycle lengths, split into two
 alternating levels is flagged ``period_two`` (:func:`.cycles.alternates`, on the refined
 per-cycle features in both ways).
+
+:func:`relative_errors` is the one comparison of an NROM cycle with the NFOM's (the
+tables, ``lco --compare`` and the log comparison use it): 100 (NROM - NFOM) / NFOM of
+each quantity of :data:`ERROR_KEYS`.
 """
 from __future__ import annotations
 
@@ -37,6 +42,9 @@ PERIOD_TWO_TOL = SETTLE_TOL
 """Relative gap between the even and odd cycles above which a cycle is period-two."""
 MAX_HARMONICS = 16
 _AMPLITUDE_COLUMNS = (XI, ALPHA, DELTA, V)
+ERROR_KEYS = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
+              "mean_power": "mean_power", "period": "period"}
+"""The quantities of tab:romfom (and the period): error name -> measurement key."""
 
 
 def _fourier_basis(theta: np.ndarray, harmonics: int) -> np.ndarray:
@@ -128,6 +136,19 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
     return out
 
 
+def relative_errors(rom, fom) -> dict:
+    """100 (NROM - NFOM) / NFOM [%] of each :data:`ERROR_KEYS` quantity, from two
+    measurements (mappings of measurement keys: :func:`measure_cycle`'s, an
+    ``LcoResult.as_dict()``). None where either value is missing or the NFOM's is 0; every
+    error None when either measurement is None (no cycle to compare)."""
+    out = {}
+    for name, key in ERROR_KEYS.items():
+        a = None if rom is None else rom.get(key)
+        b = None if fom is None else fom.get(key)
+        out[name] = None if a is None or b is None or b == 0 else 100.0 * (a - b) / b
+    return out
+
+
 def _refined(t, x, ref, found, crossings, width, harvester, tol):
     """Amplitudes (width,), peak of the reference, mean v^2 and mean ref^2 (module doc)."""
     cycles = crossings.size - 1
@@ -158,7 +179,7 @@ def _largest(peaks: np.ndarray, samples: np.ndarray) -> float:
 WINDOW_TAU = 1000.0
 """The paper's measurement block (20000 steps of 0.05) in tau: the longest window measured."""
 FLOOR = 1e-9
-"""rad: a pitch below this over the last tenth of a series has decayed (MODEL.md 4)."""
+"""rad: a pitch below this over the last tenth of a series has decayed (the paper's floor)."""
 _MARGIN = 3  # samples kept beyond the window's end crossings (for the local fits there)
 
 

@@ -14,6 +14,7 @@ from functools import partial
 import numpy as np
 
 from ..linear import flutter_boundary, follow_branch
+from ..march.measure import relative_errors
 from ..model import Harvester, jacobian, nfom
 from ..model.system import V as V_ROW, XI
 from ..paper_values import load
@@ -28,8 +29,6 @@ COUPLING_SPEEDS = (6.2, 6.4, 6.6, 6.8, 7.0, 7.25, 7.5, 7.75, 8.0, 8.25, 8.5)
 BASES = ("critical", "critical,second", "critical,flap", "critical,second,flap",
          "critical,electrical", "critical,second,electrical", "critical,second,flap,electrical",
          "full")
-QUANTITIES = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
-              "mean_power": "mean_power", "period": "period"}
 NORMALISATION = ("right eigenvectors as LAPACK returns them (unit 2-norm, largest "
                  "component real), left eigenvectors scaled so that Psi^H Phi = I")
 
@@ -56,15 +55,11 @@ def _has_cycle(res) -> bool:
     return res is not None and res.status in ("converged", "period-two") and res.alpha_deg is not None
 
 
-def relative_errors(rom, fom) -> dict:
-    """100 (NROM - NFOM)/NFOM of each measured quantity; None without both cycles."""
-    if not (_has_cycle(rom) and _has_cycle(fom)):
-        return {key: None for key in QUANTITIES}
-    out = {}
-    for key, attr in QUANTITIES.items():
-        a, b = getattr(rom, attr), getattr(fom, attr)
-        out[key] = None if a is None or b is None or b == 0 else 100.0 * (a - b) / b
-    return out
+def cycle_errors(rom, fom) -> dict:
+    """:func:`~harvester_sim.march.measure.relative_errors` of two block-march results
+    (LcoResult), every error None unless both reached a cycle (converged or period-two)."""
+    both = _has_cycle(rom) and _has_cycle(fom)
+    return relative_errors(rom.as_dict() if both else None, fom.as_dict() if both else None)
 
 
 def _paper_rows(table: str, key: str = "u_star") -> dict:
@@ -98,7 +93,7 @@ def romfom_table(speeds=ROMFOM_SPEEDS, *, harvester: Harvester = CASE, u_ref: fl
                          "nfom_status": fom.status, "alpha_nfom_deg": fom.alpha_deg,
                          "alpha_deg": rom.alpha_deg, "period": rom.period,
                          "period_nfom": fom.period, "blocks": rom.blocks,
-                         "nfom_blocks": fom.blocks, "errors": relative_errors(rom, fom),
+                         "nfom_blocks": fom.blocks, "errors": cycle_errors(rom, fom),
                          "paper": prow.get(treatment), "paper_note": prow.get("note"),
                          "paper_alpha_nfom_deg": prow.get("alpha_nfom_deg")})
     blocks = {"nfom": sum(r.blocks for r in res[:n])}
@@ -122,7 +117,7 @@ def basis_table(bases=BASES, *, u_star: float = U_REF, harvester: Harvester = CA
     for b, s, r in zip(bases, systems[1:], res[1:]):
         prow = paper.get(s.case.basis, {})
         rows.append({"basis": s.case.basis, "q": s.n, "status": r.status,
-                     "errors": relative_errors(r, res[0]), "paper": prow.get("errors"),
+                     "errors": cycle_errors(r, res[0]), "paper": prow.get("errors"),
                      "paper_q": prow.get("q")})
     return {"u_star": u_star, "u_ref": u_ref, "nfom_status": res[0].status, "rows": rows}
 
@@ -238,10 +233,10 @@ def projection_analysis(*, u_star: float = U_REF, harvester: Harvester = CASE,
     omega0 = fom.omega
     gain_crit = abs(crit.eigenvalue) / abs(crit.eigenvalue + pole)
     gain_lco = omega0 / abs(1j * omega0 + pole)
-    keys = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v"}
+    projected = relative_errors(proj_m, full_m)
     return {
         "u_star": u_star,
-        "projected_errors": {k: 100.0 * (proj_m[a] - full_m[a]) / full_m[a] for k, a in keys.items()},
+        "projected_errors": {k: projected[k] for k in ("alpha", "xi", "delta", "v")},
         "v_nfom": fom.v, "v_projected": proj_m["v"], "v_nrom": rom.v,
         "nrom_further_v_loss_pct": 100.0 * (proj_m["v"] - rom.v) / proj_m["v"],
         "electrical_v": electrical_v,

@@ -15,10 +15,6 @@ from ..common import (Progress, add_case_arguments, add_json, add_model_argument
                       harvester_from, system_from)
 from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
-# error key -> LcoResult key of the quantity compared
-COMPARED = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
-            "mean_power": "mean_power", "period": "period"}
-
 
 def add_march_arguments(parser) -> None:
     """The thresholds of the block march (paper Section 4), all with the paper's defaults."""
@@ -82,16 +78,6 @@ def _solve(args, systems) -> list[dict]:
     return results
 
 
-def relative_errors(nrom_case: dict, nfom_case: dict) -> dict:
-    """NROM - NFOM in per cent of the NFOM, for each quantity of tab:romfom (and the period);
-    None where either model has no value."""
-    out = {}
-    for name, key in COMPARED.items():
-        a, b = nrom_case.get(key), nfom_case.get(key)
-        out[name] = None if a is None or b is None or b == 0 else 100.0 * (a - b) / b
-    return out
-
-
 def run_lco(args) -> int:
     if args.gust:
         return run_turbulent_lco(args)
@@ -101,6 +87,7 @@ def run_lco(args) -> int:
     for u, case in zip(args.u_star, cases):
         case.setdefault("u_star", u)
     if args.compare:
+        from ...march.measure import relative_errors
         for case, ref in zip(cases, _solve(args, _systems(args, "nfom"))):
             case["errors"] = relative_errors(case, ref)
             case["nfom"] = ref
