@@ -56,3 +56,30 @@ def test_a_system_needs_a_case_to_be_measured():
     with pytest.raises(ValueError, match="must be a Case"):
         PolynomialSystem(a=np.eye(2), g=np.zeros((2, 1)), p=np.zeros((1, 2)),
                          coeffs=[[0.0, 0.0]], case={"mounting": "plunge"})
+
+
+def test_a_log_that_does_not_record_its_case_is_refused(tmp_path, capsys):
+    """compare and snapshot read the case from the log's own configuration: without the
+    mounting and chi they say so (exit 2), instead of measuring a default harvester."""
+    from _runlog import write_run_log
+
+    from harvester_sim.cli.main import main
+    from harvester_sim.logs import McapLogger, read_log
+
+    both = tmp_path / "both.mcap"
+    write_run_log(both, [(7.0, 400)], record_every=10, omega_alpha=10.0, extra_topics=False)
+    log = read_log(both)
+    bare = tmp_path / "bare.mcap"
+    config = {k: v for k, v in log.config.items() if k not in ("mounting", "chi")}
+    with McapLogger(bare, config) as out:
+        for topic in log.topic_channels():
+            out.add_channel(topic, log.type_of(topic))
+        for cid, t, _, data in log.select():
+            out.write_serialized(log.channels[cid].topic, data, t)
+    assert main(["compare", str(both), "--json"]) == 0
+    capsys.readouterr()
+    for argv in (["compare", str(bare), "--json"],
+                 ["snapshot", str(bare), "--at", "0.1", "--out", str(tmp_path / "s.png")]):
+        assert main(argv) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and "records no mounting, chi" in err, err

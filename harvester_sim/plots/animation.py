@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..logs.runs import HARVESTER_KEYS
 from ..model.geometry import (FLAP_COLOUR, MAIN_COLOUR, NEGATIVE, POSITIVE, section_geometry,
                               section_label, voltage_colour)
 from ..model.system import ALPHA, V
@@ -35,7 +36,6 @@ SIZE = (960, 640)
 DPI = 100
 WINDOW = 5.0
 """Simulated seconds of voltage and pitch shown beneath the section."""
-CASE_KEYS = ("u_star", "mounting", "chi", "r")
 STYLES = {"nfom": NFOM_STYLE, "nrom": NROM_STYLE}
 
 
@@ -68,7 +68,7 @@ class RunData:
         for when, changes in self.timeline:
             if when > t and case:
                 break
-            case.update({k: v for k, v in changes.items() if k in CASE_KEYS})
+            case.update({k: v for k, v in changes.items() if k in HARVESTER_KEYS})
         return case
 
     def index_at(self, model: str, t: float) -> int:
@@ -80,9 +80,8 @@ class RunData:
 def load_run(path) -> RunData:
     """The full states (``/state``, or ``/nfom/state`` and ``/nrom/state``) and the
     parameter timeline of the log ``path``; ValueError (one line) when it has none."""
-    from ..logs.compare import TOPICS, parameter_timeline, runs_of
     from ..logs.reader import read_log
-    from ..ros.parameters import defaults
+    from ..logs.runs import TOPICS, parameter_timeline, runs_of
 
     log = read_log(path, TOPICS)
     runs = runs_of(log)
@@ -93,9 +92,12 @@ def load_run(path) -> RunData:
             order = np.argsort(t, kind="stable")
             models[name] = {"t": t[order], "x": runs[name]["x"][order]}
     timeline = [(t_ns * 1e-9, changes) for t_ns, changes in parameter_timeline(log)]
-    base = {k: v for k, v in defaults().items() if k in CASE_KEYS}
+    missing = [key for key in HARVESTER_KEYS if timeline[0][1].get(key) is None]
+    if missing:
+        raise ValueError(f"{path}: the log records no {', '.join(missing)} (the case of the "
+                         "section drawn)")
     timeline[0] = (min(timeline[0][0], min(m["t"][0] for m in models.values())),
-                   {**base, **timeline[0][1]})
+                   timeline[0][1])
     return RunData(Path(path), models, timeline)
 
 
@@ -194,7 +196,7 @@ class RunFigure:
         for name, artists in self.sections.items():
             m = run.models[name]
             i = run.index_at(name, t)
-            g = section_geometry(m["x"][i], case.get("mounting", "plunge"))
+            g = section_geometry(m["x"][i], case["mounting"])
             artists.update(g, self.scale[name], section_label(name, case, g.voltage))
             lo = int(np.searchsorted(m["t"], t - self.window, side="left"))
             t_win, x_win = m["t"][lo:i + 1], m["x"][lo:i + 1]

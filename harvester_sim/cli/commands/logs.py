@@ -1,6 +1,7 @@
 """compare, info, replay: the run logs of the sim node (a bag folder or an MCAP file)."""
 from __future__ import annotations
 
+import math
 import sys
 
 from ..common import Progress, add_json, emit
@@ -54,13 +55,38 @@ def _read(path, allow_truncated=True, topics=None):
 
 
 def run_compare(args) -> int:
-    from ...logs.compare import TOPICS, compare, plot, public, table
+    from ...logs.compare import TOPICS, compare, figure_data, public
     logs = [_read(path, args.allow_truncated, TOPICS) for path in [args.log, args.other]
             if path]
     result = compare(logs)
     if args.plot:
-        plot(result, args.plot)
-    return emit(args, public(result), lambda: table(result))
+        from ...plots.compare import fig_compare
+        from ...plots.style import save
+        save(fig_compare(figure_data(result)), args.plot)
+    return emit(args, public(result), lambda: compare_text(result))
+
+
+def _fmt(x, spec):
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+
+def compare_text(result: dict) -> str:
+    """The tab:romfom layout: NFOM pitch amplitude and NROM errors [%] per segment."""
+    from ...march.measure import ERROR_KEYS
+    head = (f"{'U*':>6} {'chi':>5} {'r':>6} {'mounting':8} {'alpha_NFOM':>10} "
+            f"{'alpha %':>8} {'xi %':>8} {'delta %':>8} {'v %':>8} {'power %':>8} "
+            f"{'period %':>8}  status")
+    lines = ["NROM relative to NFOM per segment of constant parameters (errors in %)", head]
+    for s in result["segments"]:
+        e = s["errors"]
+        lines.append(
+            f"{_fmt(s['u_star'], '6.2f')} {_fmt(s['chi'], '5.2f')} {_fmt(s['r'], '6.3g')} "
+            f"{str(s['mounting']):8} {_fmt(s['nfom']['alpha_deg'], '10.4f')} "
+            + " ".join(_fmt(e[k], '+8.2f') for k in ERROR_KEYS)
+            + f"  {s['status']}"
+            + ("" if s["status"] in ("settled", "period-two")
+               else f" (NFOM {s['nfom_status']}, NROM {s['nrom_status']})"))
+    return "\n".join(lines)
 
 
 def _seconds(ns):
@@ -68,7 +94,7 @@ def _seconds(ns):
 
 
 def info_payload(log) -> dict:
-    from ...logs.compare import parameter_timeline
+    from ...logs.runs import parameter_timeline
     span = log.time_range()
     timeline = parameter_timeline(log)
     return {
