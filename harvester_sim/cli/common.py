@@ -143,7 +143,8 @@ def harvester_from(args):
 def add_model_arguments(parser) -> None:
     """--model nfom | nrom and the NROM's --treatment, --basis, --u-ref."""
     parser.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
-    parser.add_argument("--treatment", choices=("reproject", "expand"), default="reproject",
+    treatment = BY_NAME["treatment"]
+    parser.add_argument("--treatment", choices=treatment.listed, default=treatment.default,
                         help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
     parser.add_argument("--basis", default="critical,second",
                         help="NROM basis: comma list of critical, second, flap, electrical, full")

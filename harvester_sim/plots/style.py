@@ -10,11 +10,14 @@ matplotlib.use("Agg")  # files only, never a display
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 from matplotlib.figure import Figure  # noqa: E402
 
+from ..model.parameters import TREATMENT_EQUATIONS  # noqa: E402
+
 DPI = 120
 NFOM_STYLE = {"color": "black", "linewidth": 1.4}
 NROM_STYLE = {"color": "tab:blue", "linewidth": 1.0, "linestyle": "--"}
-TREATMENT_STYLE = {"expand": {"color": "tab:red", "marker": "o", "label": "NROM, Eq. (aexp)"},
-                   "reproject": {"color": "tab:blue", "marker": "s", "label": "NROM, Eq. (areproj)"}}
+TREATMENT_STYLE = {t: {**style, "label": f"NROM, {TREATMENT_EQUATIONS[t]}"} for t, style in (
+    ("expand", {"color": "tab:red", "marker": "o"}),
+    ("reproject", {"color": "tab:blue", "marker": "s"}))}
 
 
 def figure(ncols: int, width: float = 11.0, height: float = 4.0, nrows: int = 1):

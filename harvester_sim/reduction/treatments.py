@@ -2,7 +2,7 @@
 
 * Eq. (aexp): each retained eigenvalue Taylor-expanded to order K in dU* = U* - U*_ref,
   the derivatives by five-point central differences re-solving the eigenproblem
-  (MODEL.md section 4: step h = 0.05, nearest-eigenvalue matching), reassembled
+  (docs/model.md section 4.1: step h = 0.05, nearest-eigenvalue matching), reassembled
   block-diagonally. No inter-mode entry is ever formed.
 * Eq. (areproj): A_r = W^T A(U*) V on the frozen basis.
 """
@@ -13,9 +13,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..model.parameters import TREATMENTS
 from .basis import Basis
 
-TREATMENTS = ("expand", "reproject")
 MAX_ORDER = 4
 DEFAULT_FD_STEP = 0.05
 

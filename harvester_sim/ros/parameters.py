@@ -11,10 +11,9 @@ import math
 import time
 from dataclasses import dataclass
 
-from ..model.parameters import MOUNTINGS
+from ..model.parameters import MOUNTINGS, TREATMENTS
 
 MODELS = ("nfom", "nrom", "both")
-TREATMENTS = ("reproject", "expand")
 DEFAULT_OMEGA_ALPHA = 10.0
 """Pitch natural frequency omega_alpha [rad/s] of the default wing (1.59 Hz): with
 U* = 7 the flutter cycle (omega0 = 0.0845 per unit tau) is at 0.94 Hz of wall time."""
@@ -22,7 +21,8 @@ U* = 7 the flutter cycle (omega0 = 0.0845 per unit tau) is at 0.94 Hz of wall ti
 
 @dataclass(frozen=True)
 class Spec:
-    """One parameter: default (its type is the parameter type), closed range, choices."""
+    """One parameter: default (its type is the parameter type), closed range, choices
+    (listed with the default first, :attr:`listed`)."""
 
     name: str
     default: object
@@ -32,6 +32,11 @@ class Spec:
     choices: tuple[str, ...] = ()
     read_only: bool = False
     constraints: str = ""
+
+    @property
+    def listed(self) -> tuple[str, ...]:
+        """The choices as a user reads them: the default first, the others in order."""
+        return tuple(sorted(self.choices, key=lambda c: c != self.default))
 
     def check(self, value) -> str | None:
         """Why ``value`` is refused, or None when it is acceptable."""
@@ -46,7 +51,7 @@ class Spec:
         elif not isinstance(value, kind):
             return f"{self.name} must be a {kind.__name__}, got {type(value).__name__} {value!r}"
         elif self.choices and value not in self.choices:
-            return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+            return f"{self.name} must be one of {', '.join(self.listed)}, got {value!r}"
         elif self.name == "frame_id" and not value.strip():
             return "frame_id must not be empty"
         elif self.name == "basis":
@@ -133,7 +138,7 @@ def descriptor(spec: Spec):
 
     kind = {float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
             bool: ParameterType.PARAMETER_BOOL}[type(spec.default)]
-    constraints = spec.constraints or (f"one of {', '.join(spec.choices)}" if spec.choices else "")
+    constraints = spec.constraints or (f"one of {', '.join(spec.listed)}" if spec.choices else "")
     desc = ParameterDescriptor(name=spec.name, type=kind, description=spec.description,
                                additional_constraints=constraints, read_only=spec.read_only)
     if kind == ParameterType.PARAMETER_DOUBLE:

@@ -2,6 +2,7 @@
 issue 4 (paper Sections 5.4-5.7), each with the paper's printed values beside."""
 from __future__ import annotations
 
+from ...model.parameters import TREATMENTS
 from ..common import Progress, add_json, emit
 
 
@@ -107,14 +108,14 @@ def run_rom_linear(args) -> int:
 
     def text():
         lines = ["Growth rate of the flutter branch (paper in brackets)",
-                 f"{'U*':>5} " + " ".join(f"{k:>22}" for k in ("fom", "expand", "reproject"))]
+                 f"{'U*':>5} " + " ".join(f"{k:>22}" for k in ("fom", *TREATMENTS))]
         for row in table["rows"]:
             lines.append(f"{row['u_star']:5.2f} " + " ".join(
-                f"{row[k]:+10.6f} [{row['paper'].get(k, ''):>9}]" for k in ("fom", "expand", "reproject")))
+                f"{row[k]:+10.6f} [{row['paper'].get(k, ''):>9}]" for k in ("fom", *TREATMENTS)))
         hopf = table["hopf"]
-        paper_hopf = {k: text_values[f"hopf_{k}"]["value"] for k in ("fom", "expand", "reproject")}
+        paper_hopf = {k: text_values[f"hopf_{k}"]["value"] for k in ("fom", *TREATMENTS)}
         lines.append("Hopf point: " + ", ".join(
-            f"{k} {_num(hopf[k], '.4f')} [{paper_hopf[k]}]" for k in ("fom", "expand", "reproject")))
+            f"{k} {_num(hopf[k], '.4f')} [{paper_hopf[k]}]" for k in ("fom", *TREATMENTS)))
         study = table["order_study"]
         lines.append(f"Eq. (aexp) at U* = {study['u_star']:g} by order K (FOM {study['fom']:.6f}): "
                      + ", ".join(f"K={k} {v:.6f}" for k, v in study["expand"].items()))

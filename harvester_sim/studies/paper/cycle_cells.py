@@ -12,6 +12,7 @@ import numpy as np
 from ...march import find_lcos
 from ...march.measure import upward_crossings
 from ...model import nfom
+from ...model.parameters import TREATMENT_EQUATIONS as TREATMENT_NAMES
 from ...model.system import ALPHA, DELTA, V
 from ...paper_values import load
 from .. import power_map as pm
@@ -24,7 +25,6 @@ QUICK_POWER_CHIS = (1.0,)
 QUICK_POWER_RS = tuple(float(10.0 ** (k / 4)) for k in range(-2, 3))
 NFOM_CYCLE_SPEEDS = (6.4, 7.0, 8.0)
 QUANTITIES = ("alpha", "xi", "delta", "v", "mean_power")
-TREATMENT_NAMES = {"expand": "Eq. (aexp)", "reproject": "Eq. (areproj)"}
 
 
 def errors(row: dict | None, q: str) -> float | None:

@@ -7,6 +7,8 @@ gives the reason for each number of the paper's prose that no cell computes.
 """
 from __future__ import annotations
 
+from ...model.parameters import TREATMENTS
+
 #: (table, cell key) -> why the computed value differs from the printed one
 KNOWN_DISCREPANCIES = {
     **{("text", key):
@@ -26,7 +28,7 @@ KNOWN_DISCREPANCIES = {
        "the 1e-9 floor (4 and 24 blocks under Eq. (areproj); 6 blocks at 6.2 under Eq. (aexp)), "
        "all else as computed, gives 52/26 = 2.0 for Eq. (areproj) and 39/26 = 1.5 for "
        "Eq. (aexp), the paper's values"
-       for t in ("expand", "reproject")},
+       for t in TREATMENTS},
     **{("power map", key):
        "depends on the chi grid of the map, which the paper does not state (its r grid and the "
        "optima agree): at U* = 7 the linearly stable pitch cells per chi are 0 for chi <= 0.15, "

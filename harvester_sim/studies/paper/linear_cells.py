@@ -10,6 +10,7 @@ import numpy as np
 
 from ...linear import labelled_spectrum
 from ...model import BASELINE, Aerodynamics, Harvester, jacobian
+from ...model.parameters import TREATMENT_EQUATIONS, TREATMENTS
 from ...paper_values import load
 from .. import romfom as study
 from ..flutter_table import flutter_speed, flutter_table
@@ -183,7 +184,7 @@ def linear_part(run: PaperRun, ctx: dict, progress=None) -> None:
                                 "operators have by construction"}
             table.add(f"U*={prow['u_star']} {name}", prow[col], row.get(col), **kw)
     deviation = {}
-    for col, name in (("expand", "Eq. (aexp)"), ("reproject", "Eq. (areproj)")):
+    for col, name in TREATMENT_EQUATIONS.items():
         deviation[col] = table.add(f"max abs deviation from FOM, {name}",
                                    paper["max_abs_deviation"][col], result["max_abs_deviation"][col])
         run.text(f"linear_max_deviation_{col}", result["max_abs_deviation"][col],
@@ -193,7 +194,7 @@ def linear_part(run: PaperRun, ctx: dict, progress=None) -> None:
         run.text(key, min(speeds) if key.endswith("min") else max(speeds), uncounted=INPUT,
                  reason="the range of speeds tab:linear is computed at")
     hopf = result["hopf"]
-    for col in ("expand", "reproject"):
+    for col in TREATMENTS:
         u = hopf.get(col)
         run.text(f"hopf_{col}", u, note="lowest zero crossing of max Re eig A_r")
         run.text(f"hopf_{col}_error_pct",
