@@ -1,9 +1,9 @@
-"""Flutter boundary (tab:flutter) and flutter branch (tab:linear, FOM column), issue 2."""
+"""Flutter boundary (tab:flutter) and flutter branch (tab:linear, FOM column)."""
 from functools import partial
 
 import pytest
 
-from harvester_sim.linear import critical_eigenvalue, flutter_boundary, follow_branch
+from harvester_sim.linear import critical_eigenvalue, flutter_boundary, follow_branch, nfom_flutter
 from harvester_sim.model import BASELINE, Harvester, jacobian
 from harvester_sim.paper_values import Printed, load
 from harvester_sim.studies.flutter_table import flutter_table
@@ -13,7 +13,7 @@ TEXT = load()["text"]
 
 def u_flutter(mounting="none", chi=0.0, r=1.0):
     h = BASELINE if mounting == "none" else Harvester(mounting, chi, r)
-    return flutter_boundary(partial(jacobian, harvester=h)).u_star
+    return nfom_flutter(h).u_star
 
 
 def test_baseline_flutter_boundary():

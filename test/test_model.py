@@ -1,6 +1,4 @@
-"""The fifteen-state NFOM (issue 2): matrices, limits, spectrum of tab:modes."""
-from functools import partial
-
+"""The fifteen-state NFOM: matrices, limits, spectrum of tab:modes."""
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment

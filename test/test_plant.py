@@ -15,15 +15,15 @@ import scipy.integrate
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.linear import flutter_boundary
+from harvester_sim.linear import nfom_flutter
 from harvester_sim.linear.closed_loop import (FlapFeedback, best_gain, closed_loop_flutter,
                                               flutter_speed_vs_gain, gain_bound, parse_gains)
 from harvester_sim.linear.response import frequency_response, stationary_covariance, zoh
 from harvester_sim.march import initial_state, integrate, integrate_batch, integrate_reference
 from harvester_sim.march.kernel import HAVE_NUMBA
-from harvester_sim.model import (BASELINE, Aerodynamics, Harvester, Section, input_matrix, jacobian,
+from harvester_sim.model import (BASELINE, Aerodynamics, Harvester, Section, input_matrix,
                                  matrices, nfom)
-from harvester_sim.model.system import DELTA, FLAP_MOMENT, GUST, V, XI
+from harvester_sim.model.system import DELTA, FLAP_MOMENT, V, XI
 from harvester_sim.model.turbulence import Dryden
 from harvester_sim.reduction import nrom
 from harvester_sim.studies.gust_response import gust_response
@@ -196,7 +196,7 @@ PLANT = partial(nfom, harvester=Harvester())
 
 
 def test_zero_gain_is_the_open_loop():
-    open_loop = flutter_boundary(partial(jacobian, harvester=Harvester()))
+    open_loop = nfom_flutter(Harvester())
     assert open_loop.u_star == pytest.approx(6.306942, abs=1e-6)   # tab:flutter, plunge 0.2, 1
     for law in (FlapFeedback({"alpha_dot": 0.0}), FlapFeedback({"xi": 0.0}, 50.0),
                 FlapFeedback({"alpha": 0.0}, 50.0, 1.0), FlapFeedback({"alpha": 0.0}, 50.0, 0.4)):

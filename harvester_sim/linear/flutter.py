@@ -2,7 +2,8 @@
 
 Both take any callable ``jacobian(u_star) -> (n, n)`` so the same code serves the NFOM
 and either reduced operator; :func:`stability_boundary` takes any spectrum (e.g. the
-continuous-equivalent eigenvalues of a sampled closed loop, linear.closed_loop).
+continuous-equivalent eigenvalues of a sampled closed loop, linear.closed_loop), and
+:func:`nfom_flutter` is the boundary of the NFOM of one harvester.
 """
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from ..model.parameters import check_u_star
+from ..model.nfom import jacobian as nfom_jacobian
+from ..model.parameters import Aerodynamics, Harvester, Section, check_u_star
 
 Jacobian = Callable[[float], np.ndarray]
 Spectrum = Callable[[float], np.ndarray]
@@ -34,9 +36,16 @@ def flutter_boundary(jacobian: Jacobian, u_min: float = 4.0, u_max: float = 10.0
     """Lowest U* in [u_min, u_max] where max Re eig A(U*) crosses zero from below.
 
     Brackets the crossing by a scan of ``step`` and refines it with Brent's method to
-    ``xtol`` (MODEL.md section 4). Returns None if no crossing lies in the range.
+    ``xtol`` (docs/model.md section 5). Returns None if no crossing lies in the range.
     """
     return stability_boundary(lambda u: np.linalg.eigvals(jacobian(u)), u_min, u_max, step, xtol)
+
+
+def nfom_flutter(harvester: Harvester = Harvester(), u_min: float = 4.0, u_max: float = 10.0,
+                 section: Section = Section(),
+                 aero: Aerodynamics = Aerodynamics()) -> FlutterPoint | None:
+    """:func:`flutter_boundary` of the NFOM Jacobian A(U*) of ``harvester``."""
+    return flutter_boundary(lambda u: nfom_jacobian(u, section, aero, harvester), u_min, u_max)
 
 
 def stability_boundary(spectrum: Spectrum, u_min: float = 4.0, u_max: float = 10.0,
@@ -66,7 +75,7 @@ def follow_branch(jacobian: Jacobian, u_start: float, lam_start: complex,
     """Follow one eigenvalue in U* from (u_start, lam_start) to each target U*.
 
     Continuation in steps of at most ``max_step``, taking the nearest eigenvalue at each
-    step (MODEL.md section 4); returns the complex eigenvalue at every target, in the
+    step (docs/model.md section 5); returns the complex eigenvalue at every target, in the
     order given. Targets on either side of ``u_start`` are reached by separate sweeps.
     """
     targets = [check_u_star(u) for u in targets]

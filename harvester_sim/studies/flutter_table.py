@@ -2,16 +2,16 @@
 from __future__ import annotations
 
 import math
-from functools import partial
 
-from ..linear import flutter_boundary
-from ..model import BASELINE, Harvester, jacobian
+from ..linear import nfom_flutter
+from ..model import BASELINE, Harvester
 from ..paper_values import Printed, load
 
 
 def flutter_speed(harvester: Harvester) -> float:
-    """U*_F of ``harvester`` (the linear flutter boundary); NaN when none is found."""
-    point = flutter_boundary(partial(jacobian, harvester=harvester))
+    """U*_F of ``harvester`` (:func:`~harvester_sim.linear.nfom_flutter`) as a number: NaN
+    when none is found (for tables, figures and optimisers)."""
+    point = nfom_flutter(harvester)
     return math.nan if point is None else point.u_star
 
 

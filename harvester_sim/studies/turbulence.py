@@ -11,8 +11,6 @@ effect of the turbulence is read against the same window and step.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..march import initial_state, integrate

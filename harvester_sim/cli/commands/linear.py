@@ -51,17 +51,10 @@ def run_modes(args) -> int:
     return emit(args, {"eigenvalues": rows}, text)
 
 
-def _flutter(harvester, u_min=4.0, u_max=10.0):
-    from functools import partial
-
-    from ...linear import flutter_boundary
-    from ...model import jacobian
-    return flutter_boundary(partial(jacobian, harvester=harvester), u_min, u_max)
-
-
 def run_flutter(args) -> int:
+    from ...linear import nfom_flutter
     law = feedback_from(args)  # validated before the work starts
-    point = _flutter(harvester_from(args), args.u_min, args.u_max)
+    point = nfom_flutter(harvester_from(args), args.u_min, args.u_max)
     if point is None:
         payload = {"u_star_flutter": None, "omega_flutter": None}
         text = f"no flutter crossing in {args.u_min:g} <= U* <= {args.u_max:g}"
