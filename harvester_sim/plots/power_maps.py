@@ -1,6 +1,6 @@
 """Fig. B: mean harvested power over the (chi, r) plane at U* = 7, plunge (left) and
 pitch (right), on the common reference P/(m b^2 omega_alpha^3); cells without a
-converged limit cycle are masked grey."""
+converged limit cycle are masked grey. ``power-map --plot`` draws its one map with it."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,10 +11,12 @@ from .style import figure
 
 
 def _edges(x: np.ndarray, log: bool) -> np.ndarray:
-    """Cell edges half-way between the grid values (in log for r)."""
+    """Cell edges half-way between the grid values (in log for r); a single value gets a
+    cell of half a decade each side (r), or of half its value (chi; 0.5 at chi = 0)."""
     x = np.log10(x) if log else np.asarray(x, dtype=float)
     if x.size == 1:
-        mid = np.array([x[0] - 0.5, x[0] + 0.5]) if log else np.array([x[0] * 0.5, x[0] * 1.5])
+        half = 0.5 if log or x[0] == 0.0 else 0.5 * abs(x[0])
+        mid = np.array([x[0] - half, x[0] + half])
     else:
         inner = 0.5 * (x[1:] + x[:-1])
         mid = np.concatenate([[2 * x[0] - inner[0]], inner, [2 * x[-1] - inner[-1]]])
@@ -24,7 +26,7 @@ def _edges(x: np.ndarray, log: bool) -> np.ndarray:
 def fig_b(data: dict):
     """``data``: {"u_star", "maps": [{"mounting", "chi" (nc,), "r" (nr,), "power_ref"
     (nc, nr), NaN where masked, "optimum": {"chi", "r", "power_ref"} or None}]}."""
-    fig, axes = figure(len(data["maps"]), height=4.2)
+    fig, axes = figure(len(data["maps"]), width=5.5 * len(data["maps"]), height=4.2)
     cmap = colormaps["viridis"].with_extremes(bad="lightgrey")
     for ax, m in zip(axes, data["maps"]):
         chi, r = np.asarray(m["chi"], float), np.asarray(m["r"], float)

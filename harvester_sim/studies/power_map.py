@@ -120,40 +120,8 @@ def write_csv(result: dict, path) -> None:
         raise ValueError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
-def plot_power_map(result: dict, path) -> None:
-    """fig:B-style map of the common-reference power over (log10 r, chi); masked cells grey,
-    the optimum marked (matplotlib, Agg backend)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    grid = np.ma.masked_invalid(power_grid(result))
-    x = np.log10(result["rs"])
-    y = np.array(result["chis"], dtype=float)
-
-    def edges(c):
-        if c.size == 1:
-            return np.array([c[0] - 0.5, c[0] + 0.5])
-        mid = 0.5 * (c[1:] + c[:-1])
-        return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.6")
-    mesh = ax.pcolormesh(edges(x), edges(y), grid, cmap=cmap, shading="flat")
-    fig.colorbar(mesh, ax=ax, label="mean power, common reference")
-    best = result["optimum"]
-    if best is not None:
-        ax.plot(np.log10(best["r"]), best["chi"], marker="*", color="red", markersize=14, linestyle="none",
-                label=f"optimum {best['mean_power_ref']:.3g} (chi = {best['chi']:g}, "
-                      f"r = {best['r']:.3g})")
-        ax.legend(loc="upper right", fontsize=8)
-    ax.set_xlabel("log10 r")
-    ax.set_ylabel("chi")
-    ax.set_title(f"{result['mounting']} mounting, U* = {result['u_star']:g} "
-                 "(grey: no converged cycle)", fontsize=10)
-    try:
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-    except OSError as exc:
-        raise ValueError(f"cannot write {path}: {exc.strerror or exc}") from None
-    finally:
-        plt.close(fig)
+def figure_map(result: dict) -> dict:
+    """One map of :func:`harvester_sim.plots.fig_b` (Fig. B) from a :func:`power_map` result."""
+    return {"mounting": result["mounting"], "chi": np.array(result["chis"], dtype=float),
+            "r": np.array(result["rs"], dtype=float), "power_ref": power_grid(result),
+            "optimum": result["optimum"]}

@@ -1,4 +1,4 @@
-"""power-map: mean harvested power over (chi, r) at one U* (issue 3, paper Section 5.3)."""
+"""power-map: mean harvested power over (chi, r) at one U* (paper Section 5.3)."""
 from __future__ import annotations
 
 from ..common import Progress, add_json, emit
@@ -27,14 +27,15 @@ def register(sub) -> None:
 
 def run_power_map(args) -> int:
     from ...studies.executors import executor_for
-    from ...studies.power_map import plot_power_map, power_map, power_grid, write_csv
+    from ...studies.power_map import figure_map, power_grid, power_map, write_csv
     with executor_for(args.workers, args.dask) as executor:
         result = power_map(args.u_star, args.mounting, args.chi, args.r, executor=executor,
                            progress=Progress("power-map"), **march_options(args))
     if args.out:
         write_csv(result, args.out)
     if args.plot:
-        plot_power_map(result, args.plot)
+        from ...plots import fig_b, save
+        save(fig_b({"u_star": result["u_star"], "maps": [figure_map(result)]}), args.plot)
     payload = {"cells": [{key: row[key] for key in ("chi", "r", "status", "mean_power_ref",
                                                      "mean_power", "growth_rate", "blocks")}
                          for row in result["cells"]],

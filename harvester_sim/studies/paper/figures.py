@@ -52,12 +52,11 @@ def fig_a(run: PaperRun, ctx: dict, progress=None) -> None:
 
 def fig_b(run: PaperRun, ctx: dict, progress=None) -> None:
     """Fig. B: the two power maps of the power-map part."""
-    from ..power_map import power_grid
+    from ..power_map import figure_map
 
     maps = ctx["maps"]
-    run.figures["B"] = {"u_star": maps["pitch"]["u_star"], "maps": [
-        {"mounting": m, "chi": np.array(r["chis"]), "r": np.array(r["rs"]),
-         "power_ref": power_grid(r), "optimum": r["optimum"]} for m, r in maps.items()]}
+    run.figures["B"] = {"u_star": maps["pitch"]["u_star"],
+                        "maps": [figure_map(r) for r in maps.values()]}
 
 
 def fig_c_e(run: PaperRun, ctx: dict, progress=None) -> None:
