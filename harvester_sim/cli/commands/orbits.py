@@ -1,4 +1,4 @@
-"""branch-lco: the limit-cycle branch by shooting and continuation (issue 8)."""
+"""branch-lco: the limit-cycle branch by shooting and continuation."""
 from __future__ import annotations
 
 from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
@@ -66,46 +66,13 @@ def branch_payload(args, progress=None) -> dict:
                           "stop_reason": b.stop_reason} for b in branches]}
 
 
-def plot_branch(payload: dict, path: str) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    name = payload["parameter"]
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for b in payload["branches"]:
-        pts = [p for p in payload["points"] if p["branch"] == b["index"]]
-        x = np.array([p[name] for p in pts])
-        y = np.array([p["alpha_deg"] for p in pts])
-        stable = np.array([p["stable"] for p in pts])
-        colour = f"C{b['index'] % 10}"
-        for flag, style in ((True, "-"), (False, "--")):
-            ax.plot(x, np.where(stable == flag, y, np.nan), style, color=colour,
-                    label=f"branch {b['index']}" if flag else None)
-    marks = {"fold": "s", "symmetry-breaking": "o", "period-doubling": "D", "torus": "^"}
-    for bif in payload["bifurcations"]:
-        pts = [p for p in payload["points"] if p["branch"] == bif["branch"]]
-        near = min(pts, key=lambda p: abs(p[name] - bif[name]))
-        ax.plot(bif[name], near["alpha_deg"], marks[bif["type"]], color="k", mfc="none")
-        ax.annotate(bif["type"], (bif[name], near["alpha_deg"]), fontsize=7,
-                    xytext=(4, -10), textcoords="offset points")
-    if name == "u_star":
-        ax.axvline(payload["hopf"]["u_star"], color="0.6", lw=0.8, ls=":")
-    ax.set_xlabel({"u_star": "U*", "r": "r", "chi": "chi"}[name])
-    ax.set_ylabel("pitch amplitude max|alpha| [deg]")
-    ax.set_title("LCO branch: solid stable, dashed unstable")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def run_branch_lco(args) -> int:
     payload = branch_payload(args, Progress("branch-lco"))
     if args.plot:
+        from ...plots.lco_branch import fig_lco_branch
+        from ...plots.style import save
         try:
-            plot_branch(payload, args.plot)
+            save(fig_lco_branch(payload), args.plot)
         except OSError as exc:
             raise ValueError(f"cannot write plot {args.plot}: {exc.strerror or exc}") from None
 
