@@ -1,4 +1,4 @@
-"""Speed of the Heun march (issue 3): compiled kernel against a naive per-step numpy loop.
+"""Speed of the Heun march: compiled kernel against a naive per-step numpy loop.
 
 Prints, in one run, each figure beside the naive loop measured in the same run:
 

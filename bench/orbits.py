@@ -1,4 +1,4 @@
-"""Speed of the orbit analysis (issue 8) beside the marched equivalents, in one run.
+"""Speed of the orbit analysis beside the marched equivalents, in one run.
 
 * A 50-point LCO branch of the NFOM (plunge, chi = 0.2, r = 1) from the Hopf point to
   U* = 8.5 by shooting and pseudo-arclength continuation, Floquet multipliers at every

@@ -1,4 +1,4 @@
-"""The offline comparison and the log summary (issue 6): a `model: both` log through
+"""The offline comparison and the log summary: a `model: both` log through
 U* = 6.8 -> 7.0 -> 7.5 (Eq. (areproj)) against tab:romfom, the two-log form, bad input."""
 from __future__ import annotations
 
@@ -160,7 +160,7 @@ def test_bad_input_is_one_line_and_exit_2(short_log, tmp_path, capsys):
 @pytest.mark.slow
 def test_node_run_through_three_speeds_compares_like_tab_romfom(ros_env, tmp_path, capsys):
     """The sim node itself, `model: both`, U* = 6.8 -> 7.0 -> 7.5 set over ROS while it runs
-    as fast as possible, its log compared offline (issue 6 acceptance)."""
+    as fast as possible, its log compared offline."""
     from ros_harness import run_schedule
 
     path = tmp_path / "runs" / "both.mcap"

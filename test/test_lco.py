@@ -33,7 +33,7 @@ def test_romfom_column_two(romfom):
         res = results[float(row["u_star"])]
         if "alpha_nfom_deg" in row:
             assert res.status == "converged", row["u_star"]
-            assert res.blocks == 3  # MODEL.md 5.5: every speed converged in 3 blocks
+            assert res.blocks == 3  # docs/model.md section 7: every speed converges in 3 blocks
             assert Printed(row["alpha_nfom_deg"]).agrees(res.alpha_deg), (row, res.alpha_deg)
         else:  # 6.20 and 6.30: below the Hopf point the NFOM decays
             assert res.status == "decayed", row["u_star"]
@@ -137,7 +137,6 @@ def test_cli_lco_bad_input(capsys, argv, message):
 
 
 def test_cli_lco_compare_nrom(capsys):
-    pytest.importorskip("harvester_sim.reduction", reason="the NROM (issue 4) is not there yet")
     code, out, _ = _cli(capsys, "lco", "--u-star", "7.5", "--model", "nrom", "--compare", "--json")
     assert code == 0
     errors = json.loads(out)["errors"]

@@ -1,4 +1,4 @@
-"""The node's parameters, change rules and pacing, without DDS traffic (issue 5).
+"""The node's parameters, change rules and pacing, without DDS traffic.
 
 The march (``harvester_sim.ros.live``), the pacer and the parameter table are ROS-free;
 the descriptors and the refusal reasons are checked on an in-process node.
@@ -142,7 +142,7 @@ def test_running_estimate_matches_the_measurement():
     live.advance(40000)
     est = live.lco("nfom")
     assert est["settled"]
-    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # MODEL.md 5.5
+    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # docs/model.md section 7
     assert est["alpha_deg"] == pytest.approx(3.0015, abs=5e-5)
     assert live.lco("nfom") is not None
     live.apply(*live.candidate({"u_star": 7.5}))

@@ -1,4 +1,4 @@
-"""Limit cycles by shooting, continuation, Floquet multipliers and bifurcations (issue 8).
+"""Limit cycles by shooting, continuation, Floquet multipliers and bifurcations.
 
 Every number is checked against an independent source: the paper's tables (through
 harvester_sim.paper_values), an analytic limit (Rayleigh oscillator, normal form), or
@@ -18,7 +18,7 @@ from harvester_sim.orbits.marches import alternation_decay, march_attractors
 from harvester_sim.paper_values import load, printed
 
 PLUNGE = Harvester("plunge", 0.2, 1.0)
-# the power-map grid r = 10^(k/4) (MODEL.md 4): the paper's "5.623" is 10^(3/4)
+# the power-map grid r = 10^(k/4) (docs/model.md section 5): the paper's "5.623" is 10^(3/4)
 PITCH_CELL = Harvester("pitch", 0.2, 10 ** 0.75)
 
 

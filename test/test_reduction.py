@@ -1,4 +1,4 @@
-"""The reduction of issue 4: basis, Fréchet operators, velocity treatments, nrom().
+"""The reduction: basis, Fréchet operators, velocity treatments, nrom().
 
 No time marching here (test_romfom.py holds the limit-cycle comparisons)."""
 import math

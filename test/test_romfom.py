@@ -1,4 +1,4 @@
-"""NROM against NFOM (issue 4 acceptance): tab:romfom, tab:basis, the ROM columns of
+"""NROM against NFOM: tab:romfom, tab:basis, the ROM columns of
 tab:linear, tab:coupling and the Section 5.4 analysis, against the paper's printed values."""
 import json
 import subprocess

@@ -1,4 +1,4 @@
-"""Limit cycles computed directly (issue 8): shooting with Floquet multipliers,
+"""Limit cycles computed directly: shooting with Floquet multipliers,
 pseudo-arclength continuation of LCO branches from the Hopf point, detection and
 location of folds, symmetry-breaking and period-doubling, and branch switching. One code
 path for the NFOM and every NROM: everything takes a PolynomialSystem, and a branch a

@@ -1,5 +1,5 @@
 """rom-table, basis-table, rom-linear, coupling-table, rom-voltage: the NROM studies of
-issue 4 (paper Sections 5.4-5.7), each with the paper's printed values beside."""
+the paper's Sections 5.4-5.7, each with the paper's printed values beside."""
 from __future__ import annotations
 
 from ...model.parameters import TREATMENTS
