@@ -23,7 +23,6 @@ import sys
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterType, SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               InvalidTopicNameException)
 from rclpy.executors import ExternalShutdownException
@@ -36,8 +35,9 @@ from rclpy.validate_full_topic_name import validate_full_topic_name
 from std_msgs.msg import Float64
 
 from . import messages
-from .parameters import Spec, descriptor
+from .parameters import Spec, descriptor, integers_as_doubles
 from .perturb_observe import Estimate, Tracker
+from .startup import init
 
 PARAMETERS = (
     Spec("target", "harvester_sim", "node name of the harvester whose r is tracked; a "
@@ -80,7 +80,7 @@ class MpptNode(Node):
         self.r_pub = self.create_publisher(Float64, "mppt/r", LATCHED)
         self.power_pub = self.create_publisher(Float64, "mppt/mean_power", 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.add_pre_set_parameters_callback(_integers_as_doubles)
+        self.add_pre_set_parameters_callback(lambda params: integers_as_doubles(params, SETTINGS))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._connect_timer = self.create_timer(CONNECT_PERIOD, self._connect)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
@@ -232,19 +232,13 @@ def _inconsistent(values: dict) -> str | None:
     return None
 
 
-def _integers_as_doubles(params: list[Parameter]) -> list[Parameter]:
-    """``ros2 param set /harvester_mppt step 1`` sends an integer: the double it means."""
-    return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            if p.name in SETTINGS and p.type_ == Parameter.Type.INTEGER else p for p in params]
-
-
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``mppt`` (``ros2 run harvester_sim mppt``): exit status 0 after
     SIGINT/SIGTERM, 2 on a bad configuration."""
     try:
-        rclpy.init(args=args)
-    except RCLError as exc:            # malformed --ros-args: rcl's reason, in one line
-        print(f"mppt: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        init(args)
+    except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
+        print(f"mppt: error: {exc}", file=sys.stderr)
         return 2
     node = None
     try:

@@ -132,6 +132,21 @@ def check(name: str, value) -> str | None:
     return spec.check(value)
 
 
+def integers_as_doubles(params: list, names) -> list:
+    """A pre-set parameters callback's rule: an integer for one of the double parameters
+    ``names`` (``ros2 param set /harvester_sim u_star 7`` sends one) is taken as the double
+    it means, where rclpy would refuse the type before the node could say why."""
+    from rclpy.parameter import Parameter
+
+    return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            if p.name in names and p.type_ == Parameter.Type.INTEGER else p for p in params]
+
+
+def doubles(specs=PARAMETERS) -> frozenset:
+    """The names of the double parameters of ``specs``."""
+    return frozenset(spec.name for spec in specs if type(spec.default) is float)
+
+
 def descriptor(spec: Spec):
     """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description)."""
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType

@@ -69,9 +69,10 @@ class ViewServer:
         import foxglove
         import rclpy
         from foxglove.websocket import Capability
-        from rclpy._rclpy_pybind11 import RCLError
         from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
+
+        from .startup import init
 
         self.namespace = normalised_namespace(namespace)
         self.node_name = node
@@ -80,11 +81,8 @@ class ViewServer:
         if not 0 <= int(port) <= 65535:
             raise ValueError(f"--port must lie in [0, 65535], got {port}")
         self.context = rclpy.Context()
-        try:
-            rclpy.init(args=args, context=self.context,
-                       signal_handler_options=SignalHandlerOptions.NO)
-        except RCLError as exc:         # malformed --ros-args: rcl's reason, in one line
-            raise ValueError(str(exc).splitlines()[0]) from None
+        init(args, context=self.context,        # malformed --ros-args: ValueError, one line
+             signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(f"harvester_sim_view_{os.getpid()}", context=self.context)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -27,6 +27,11 @@ def check_workers(workers) -> int:
     return workers
 
 
+def local_workers(workers: int | None = None) -> int:
+    """The local worker processes of :func:`executor_for`: ``workers``, or one per CPU."""
+    return check_workers((os.cpu_count() or 1) if workers is None else workers)
+
+
 @contextmanager
 def executor_for(workers: int | None = None, dask: str | None = None, timeout: float = 10.0):
     """Yield the executor of a sweep, closed on exit.
@@ -50,7 +55,7 @@ def executor_for(workers: int | None = None, dask: str | None = None, timeout: f
         finally:
             client.close()
         return
-    workers = check_workers((os.cpu_count() or 1) if workers is None else workers)
+    workers = local_workers(workers)
     if workers == 1:
         yield None
         return

@@ -21,6 +21,8 @@ DEFAULT_RS = tuple(float(10.0 ** (k / 4)) for k in range(-4, 9))
 DEFAULT_CHIS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0)
 """Eight couplings from 0.05 to 1.00 with 0.2 and 1.0 (the paper does not state its grid)."""
 
+DEFAULT_CHUNKS = 8
+"""Batches a sweep is split into for an executor when the caller does not say."""
 CELL_KEYS = ("chi", "r", "status", "mean_power", "mean_power_ref", "alpha_deg",
              "growth_rate", "blocks")
 
@@ -56,8 +58,8 @@ def power_map(u_star: float = 7.0, mounting: str = "plunge", chis=DEFAULT_CHIS, 
     """Mean power on the grid ``chis`` x ``rs`` (cells in row order: chi outer, r inner).
 
     ``executor``: None marches every cell in this process in one batch; otherwise the
-    cells go to ``executor.submit`` in ``chunks`` interleaved batches (default 4 per
-    worker when the executor tells its size, else 8). ``lco_options`` go to find_lcos
+    cells go to ``executor.submit`` in ``chunks`` interleaved batches (default
+    :data:`DEFAULT_CHUNKS`; the CLI gives 4 per local worker). ``lco_options`` go to find_lcos
     (dt, block_steps, tol, max_blocks, floor, backend). ``progress(done, total)`` is
     called as cells finish.
 
@@ -75,7 +77,7 @@ def power_map(u_star: float = 7.0, mounting: str = "plunge", chis=DEFAULT_CHIS, 
         rows = solve_cells(u_star, mounting, cells, section, aero, lco_options, progress)
     else:
         if chunks is None:
-            chunks = 4 * getattr(executor, "_max_workers", 2)
+            chunks = DEFAULT_CHUNKS
         if isinstance(chunks, bool) or not isinstance(chunks, int) or chunks < 1:
             raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
         # interleaved chunks spread the slow (marginal) cells over the workers

@@ -26,11 +26,13 @@ def register(sub) -> None:
 
 
 def run_power_map(args) -> int:
-    from ...studies.executors import executor_for
+    from ...studies.executors import executor_for, local_workers
     from ...studies.power_map import figure_map, power_grid, power_map, write_csv
     with executor_for(args.workers, args.dask) as executor:
+        # interleaved batches: 4 per local worker keep every process busy to the end
+        chunks = None if args.dask else 4 * local_workers(args.workers)
         result = power_map(args.u_star, args.mounting, args.chi, args.r, executor=executor,
-                           progress=Progress("power-map"), **march_options(args))
+                           chunks=chunks, progress=Progress("power-map"), **march_options(args))
     if args.out:
         write_csv(result, args.out)
     if args.plot:
