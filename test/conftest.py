@@ -52,3 +52,10 @@ def ros_env(tmp_path):
     env["AMENT_PREFIX_PATH"] = prefix + (":" + env["AMENT_PREFIX_PATH"] if env.get("AMENT_PREFIX_PATH") else "")
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+@pytest.fixture(scope="session")
+def optima():
+    """The offline optimum load at U* = 7 and 7.5 (plunge, chi = 1), computed once."""
+    from harvester_sim.studies.optimum_load import optimum_load
+    return {u: optimum_load(u, "plunge", 1.0, points=3) for u in (7.0, 7.5)}

@@ -1,17 +1,14 @@
 """The command line's JSON contract and its error behaviour, run as a command."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from _cli import as_command
 
 from harvester_sim.model import Harvester, jacobian
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "harvester_sim.cli.main", *args],
-                          capture_output=True, text=True, timeout=300)
+run = as_command
 
 
 def test_modes_json():

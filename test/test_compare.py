@@ -9,6 +9,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mcap")
 
+from _cli import in_process  # noqa: E402
 from _runlog import paper_schedule, write_run_log  # noqa: E402
 
 from harvester_sim.cli.main import main  # noqa: E402
@@ -17,10 +18,7 @@ from harvester_sim.paper_values import Printed, load  # noqa: E402
 QUANTITIES = ("alpha", "xi", "delta", "v", "mean_power")
 
 
-def _cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+_cli = in_process
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from harvester_sim.cli.main import main
+from _cli import in_process
+
 from harvester_sim.march import find_lco, find_lcos
 from harvester_sim.march.lco import LCO_KEYS
 from harvester_sim.model import Harvester, nfom
@@ -106,10 +107,7 @@ def test_thresholds_are_parameters():
         find_lco(system, x0=np.zeros(14))
 
 
-def _cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+_cli = in_process
 
 
 def test_cli_lco_json_contract(capsys):

@@ -66,12 +66,6 @@ def probe(ros_env):
     p.close()
 
 
-@pytest.fixture(scope="module")
-def optima():
-    from harvester_sim.studies.optimum_load import optimum_load
-    return {u: optimum_load(u, "plunge", 1.0, points=3) for u in (7.0, 7.5)}
-
-
 def tracker_status(diagnostics):
     status = latest_status(diagnostics, "harvester_mppt: tracker")
     return None if status is None else values(status)

@@ -252,12 +252,6 @@ def test_a_refused_command_is_a_worse_r():
 
 
 # -- the closed loop on the live march, no ROS --------------------------------------
-@pytest.fixture(scope="module")
-def optima():
-    from harvester_sim.studies.optimum_load import optimum_load
-    return {u: optimum_load(u, "plunge", 1.0, points=3) for u in (7.0, 7.5)}
-
-
 def test_closed_loop_on_the_live_march_reaches_the_offline_optimum(optima):
     """The tracker on LiveMarch (the sim node's march and lco estimate) with an estimate
     every 2000 tau and commands landing 200 tau late: within 0.1 % of the offline optimum

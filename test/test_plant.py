@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from functools import partial
 
 import numpy as np
@@ -14,6 +12,8 @@ import pytest
 import scipy.integrate
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from _cli import as_command
 
 from harvester_sim.linear import nfom_flutter
 from harvester_sim.linear.closed_loop import (FlapFeedback, best_gain, closed_loop_flutter,
@@ -286,9 +286,7 @@ def test_closed_loop_bad_input(make, match):
 
 # -- command line ----------------------------------------------------------------------
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "harvester_sim.cli.main", *args],
-                          capture_output=True, text=True, timeout=300)
+run = as_command
 
 
 def test_cli_flutter_with_flap_feedback():

@@ -11,7 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.cli.main import main
+from _cli import in_process
+
 from harvester_sim.march import find_lco, find_lcos, integrate
 from harvester_sim.march.lco import LcoResult, _contradiction
 from harvester_sim.march.stability import (SAFETY, StabilityError, StepGuard, amplification,
@@ -23,10 +24,7 @@ from harvester_sim.ros.parameters import BY_NAME, defaults
 STIFF = Harvester("plunge", 0.2, 1e-3)            # transducer pole -1/(U* r) = -137 at 7.3
 
 
-def _cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+_cli = in_process
 
 
 # -- the region --------------------------------------------------------------------------
