@@ -130,8 +130,68 @@ CLI_CASES = [
     ("replay {good} --remap /nfom/voltage:=/x --remap /nfom/state:=/x", "on one topic /x"),
     ("replay {good} --clock --remap /nfom/voltage:=/clock", "on /clock"),
     ("replay {garbage}", "2 messages on /voltage do not deserialise"),
+    # gusts and turbulence: gust-response, lco --gust
+    ("gust-response --u-star 7", "at or above the flutter boundary"),
+    ("gust-response --u-star inf", "--u-star"), (f"gust-response --amplitude {TOO_BIG}", "--amplitude"),
+    ("gust-response --amplitude nan", "--amplitude"), ("gust-response --gust sine --k 0", "--k"),
+    ("gust-response --gust sine --k inf", "--k"), ("gust-response --duration 0", "--duration"),
+    ("gust-response --duration 1e12", "--duration"), ("gust-response --duration 1e6", "steps"),
+    ("gust-response --dt 5", "--dt"), ("gust-response --gust wind", "invalid choice"),
+    ("gust-response --gust dryden --intensity -1", "--intensity"),
+    ("gust-response --gust dryden --intensity 5", "--intensity"),
+    ("gust-response --gust dryden --length-scale 0", "--length-scale"),
+    ("gust-response --gust dryden --seed -1", "--seed"),
+    ("gust-response --model nrom --basis bogus", "bogus"),
+    ("gust-response --plot {nowhere}", "does not exist"), ("gust-response --out {dir}", "folder"),
+    ("lco --gust dryden --intensity inf", "--intensity"), ("lco --gust dryden --duration 0", "--duration"),
+    ("lco --gust dryden --duration 1e8", "steps"), ("lco --gust dryden --settle -1", "--settle"),
+    ("lco --gust dryden --bins 0", "--bins"), ("lco --gust dryden --bins 100000000", "--bins"),
+    ("lco --gust dryden --compare --model nrom", "--compare"),
+    ("lco --gust dryden --plot {dir}/turb.txt", "image format"),
+    # flap feedback: flutter --flap-feedback, flap-gain
+    ("flutter --flap-feedback xi", "STATE=GAIN"), ("flutter --flap-feedback bogus=1", "bogus"),
+    ("flutter --flap-feedback xi=inf", "gain of xi"),
+    ("flutter --flap-feedback xi=1 --sample-rate 0", "--sample-rate"),
+    ("flutter --flap-feedback xi=1 --delay 2", "--delay"),
+    ("flutter --flap-feedback xi=1 --omega-alpha inf", "--omega-alpha"),
+    ("flap-gain --state bogus", "bogus"), ("flap-gain --state xi", "--max-flap-moment"),
+    ("flap-gain --state xi --max-flap-moment -1", "--max-flap-moment"),
+    ("flap-gain --state xi --max-flap-moment nan", "--max-flap-moment"),
+    ("flap-gain --state xi --k-min 1 --k-max 0", "k_max > k_min"),
+    ("flap-gain --state xi --k-min -1 --k-max 1e9", "--k-max"),
+    ("flap-gain --state xi --k-min -1 --k-max 1 --n-scan 2", "--n-scan"),
+    ("flap-gain --state xi --k-min -1 --k-max 1 --n-scan 100000000", "--n-scan"),
+    ("flap-gain --state xi --k-min -1 --k-max 1 --lco-u-star inf", "--lco-u-star"),
+    ("flap-gain --state xi --k-min -1 --k-max 1 --u-min 9 --u-max 5", "below --u-max"),
+    # optimum-load
+    ("optimum-load --u-star inf", "--u-star"), ("optimum-load --chi 0", "chi > 0"),
+    ("optimum-load --chi -1", "--chi"), ("optimum-load --mounting none", "needs a harvester"),
+    ("optimum-load --mounting wing", "mounting"), ("optimum-load --bounds 10 1", "low < high"),
+    ("optimum-load --bounds 1e-9 1e9", "--bounds"), ("optimum-load --r-start 1e6", "--r-start"),
+    ("optimum-load --tolerance 0", "--tolerance"), ("optimum-load --tolerance 2", "--tolerance"),
+    ("optimum-load --span 1", "--span"), ("optimum-load --points 0", "--points"),
+    ("optimum-load --points 1000000", "--points"),
+    # pictures of a log: animate, snapshot
+    ("animate {good} --out {dir}/run.gif --fps 0", "--fps"),
+    ("animate {good} --out {dir}/run.gif --fps 1e9", "--fps"),
+    ("animate {good} --out {dir}/run.gif --speed nan", "--speed"),
+    ("animate {good} --out {dir}/run.gif --from nan", "--from"),
+    ("animate {good} --out {dir}/run.gif --from 0.2 --to 0.1", "after --from"),
+    ("animate {good} --out {dir}/run.txt", ".gif or .mp4"), ("animate {good} --out {dir}", "folder"),
+    ("animate {good} --out {nowhere}", "does not exist"), ("animate {missing} --out {dir}/r.gif", "cannot read"),
+    ("snapshot {good} --at nan --out {dir}/f.png", "--at"),
+    ("snapshot {good} --at 1e9 --out {dir}/f.png", "nothing between"),
+    ("snapshot {good} --at 1 --out {dir}/f.gif", ".png"),
+    ("snapshot {good} --at 1 --out {dir}/f.png --window inf", "--window"),
+    ("snapshot {noise} --at 1 --out {dir}/f.png", "not a readable MCAP file"),
+    # view (refused before it starts a server)
+    ("view --port 70000", "--port"), ("view --host ''", "--host"), ("view bogus", "--ros-args"),
     ("nosuchcommand", "invalid choice"),
 ]
+
+
+NO_JSON = ("replay", "view", "nosuchcommand")
+"""Commands without --json."""
 
 
 def _argv(case: str, files: dict) -> list[str]:
@@ -143,7 +203,7 @@ def _argv(case: str, files: dict) -> list[str]:
 def test_cli_bad_input_is_one_line_and_exit_2(case, word, files, capsys):
     argv = _argv(case, files)
     try:                                       # --json too, where the command has it
-        code = main(argv + ([] if argv[0] in ("replay", "nosuchcommand") else ["--json"]))
+        code = main(argv + ([] if argv[0] in NO_JSON else ["--json"]))
     except SystemExit as exc:                  # argparse's own errors exit from parse_args
         code = exc.code
     out, err = capsys.readouterr()
@@ -152,6 +212,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(case, word, files, capsys):
     assert len(err.strip().splitlines()) == 1, err
     assert word in err and "Traceback" not in err, err
     assert not any(Path(files["dir"]).glob("**/map.txt"))
+    assert not any(Path(files["dir"]).glob("**/*.gif")) and not any(Path(files["dir"]).glob("f.*"))
 
 
 def test_the_real_process_prints_no_traceback(files):

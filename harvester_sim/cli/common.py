@@ -23,18 +23,38 @@ def _range(name: str) -> tuple[float, float]:
 # closed ranges; "open" excludes the lower bound. The case and march ranges are the live
 # node's (one table, ros.parameters), where the model and the march are valid.
 U_STAR = _range("u_star")
+R = _range("r")
 ARGUMENT_RANGES = {
     "u_star": (*U_STAR, "real"), "u_ref": (*_range("u_ref"), "real"),
     "u_from": (*U_STAR, "real"), "u_min": (*U_STAR, "real"), "u_max": (*U_STAR, "real"),
-    "chi": (*_range("chi"), "real"), "r": (*_range("r"), "real"),
+    "lco_u_star": (*U_STAR, "real"),
+    "chi": (*_range("chi"), "real"), "r": (*R, "real"), "bounds": (*R, "real"),
+    "r_start": (*R, "real"),
     "dt": (*_range("dt"), "real"),
     "block_steps": (1, 200_000, "int"),       # ten paper blocks; recorded for measurement
     "max_blocks": (1, 1000, "int"),
-    "tol": (0.0, 1.0, "open"), "floor": (0.0, 1.0, "open"),
+    "tol": (0.0, 1.0, "open"), "floor": (0.0, 1.0, "open"), "tolerance": (0.0, 1.0, "open"),
     "max_step": (0.0, 100.0, "open"),
     "order": (0, 8, "int"),
     "workers": (1, 256, "int"),
+    # gusts and turbulence: w_g = (gust velocity)/U, sigma_w/U, L_w/b, reduced frequency
+    "amplitude": (-1.0, 1.0, "real"), "intensity": (0.0, 1.0, "real"),
+    "length_scale": (0.0, 1e5, "open"), "k": (0.0, 100.0, "open"),
+    "duration": (0.0, 1e9, "open"), "settle": (0.0, 1e9, "real"),
+    "bins": (1, 1000, "int"), "seed": (0, 2 ** 63 - 1, "int"),
+    # flap feedback: gains, the bound on u_delta (a static flap angle, rad), the sampled loop
+    "k_min": (-1e3, 1e3, "real"), "k_max": (-1e3, 1e3, "real"),
+    "max_flap_moment": (0.0, 10.0, "open"), "n_scan": (3, 1000, "int"),
+    "sample_rate": (*_range("sample_rate"), "real"), "delay": (0.0, 1.0, "real"),
+    "omega_alpha": (*_range("omega_alpha"), "real"),
+    # the optimum load's curve
+    "span": (1.0, 100.0, "open"), "points": (2, 1000, "int"),
+    # pictures of a log: seconds of simulated time, frames per second of video
+    "t_from": (0.0, 1e12, "real"), "t_to": (0.0, 1e12, "real"), "at": (0.0, 1e12, "real"),
+    "window": (0.0, 3600.0, "open"), "fps": (0.0, 120.0, "open"), "speed": (1e-3, 1e3, "real"),
 }
+OPTION_NAMES = {"t_from": "from", "t_to": "to"}
+"""Options whose argparse dest is not their name."""
 CONTINUATION_RANGES = {"u_star": U_STAR, "r": _range("r"), "chi": _range("chi")}
 """--to of branch-lco, by --parameter."""
 OUTPUT_FILES = ("plot", "out")
@@ -96,7 +116,7 @@ def check_arguments(args) -> None:
     given = vars(args)
     for name, (low, high, kind) in ARGUMENT_RANGES.items():
         if given.get(name) is not None:
-            check_number(name, given[name], low, high, kind)
+            check_number(OPTION_NAMES.get(name, name), given[name], low, high, kind)
     if given.get("u_min") is not None and given.get("u_max") is not None \
             and not args.u_min < args.u_max:
         raise ValueError(f"--u-min must be below --u-max, got {args.u_min:g} and {args.u_max:g}")
@@ -140,15 +160,29 @@ def harvester_from(args):
     return Harvester(mounting=args.mounting, chi=args.chi, r=args.r)
 
 
+def add_u_range_arguments(parser, u_max: float) -> None:
+    """--u-min, --u-max: the range of U* scanned for a flutter boundary."""
+    parser.add_argument("--u-min", type=float, default=4.0, help="lowest U* scanned")
+    parser.add_argument("--u-max", type=float, default=u_max, help="highest U* scanned")
+
+
+def add_basis_arguments(parser, *, basis: bool = True) -> None:
+    """The NROM's --u-ref and (with ``basis``) --basis, defaults of the node's table."""
+    if basis:
+        parser.add_argument("--basis", default=BY_NAME["basis"].default,
+                            help="NROM basis: comma list of critical, second, flap, "
+                                 "electrical, full")
+    parser.add_argument("--u-ref", type=float, default=BY_NAME["u_ref"].default,
+                        help="NROM construction point U*_ref")
+
+
 def add_model_arguments(parser) -> None:
     """--model nfom | nrom and the NROM's --treatment, --basis, --u-ref."""
     parser.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
     treatment = BY_NAME["treatment"]
     parser.add_argument("--treatment", choices=treatment.listed, default=treatment.default,
                         help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
-    parser.add_argument("--basis", default="critical,second",
-                        help="NROM basis: comma list of critical, second, flap, electrical, full")
-    parser.add_argument("--u-ref", type=float, default=7.0, help="NROM construction velocity")
+    add_basis_arguments(parser)
 
 
 def system_from(args, u_star: float, harvester, model: str | None = None):

@@ -63,6 +63,10 @@ def gust_inputs(kind: str, n: int, dt: float, *, amplitude: float = 0.01, k: flo
     raise ValueError(f"gust must be one of {', '.join(GUSTS)}, got {kind!r}")
 
 
+MAX_STEPS = 2_000_000
+"""Most output steps of a recorded history (about 350 MB of states and series)."""
+
+
 def _check(kind, method, amplitude, k, duration, dt):
     if kind not in GUSTS:
         raise ValueError(f"gust must be one of {', '.join(GUSTS)}, got {kind!r}")
@@ -76,6 +80,9 @@ def _check(kind, method, amplitude, k, duration, dt):
     n = int(round(duration / dt))
     if n < 2:
         raise ValueError(f"duration {duration:g} is shorter than two steps of {dt:g}")
+    if n > MAX_STEPS:
+        raise ValueError(f"duration {duration:g} at dt = {dt:g} is {n} steps, more than the "
+                         f"{MAX_STEPS} a recorded history holds")
     return amplitude, k, duration, dt, n
 
 

@@ -17,7 +17,7 @@ from ..march import initial_state, integrate
 from ..model.parameters import check_real
 from ..model.system import ALPHA, GUST, V, PolynomialSystem
 from ..model.turbulence import Dryden
-from .gust_response import batch_mean
+from .gust_response import MAX_STEPS, batch_mean
 
 CHUNK_STEPS = 20000
 PERCENTILES = (5, 50, 95)
@@ -81,6 +81,9 @@ def turbulent_lco(system: PolynomialSystem, dryden: Dryden, seed: int, *, durati
         raise ValueError("the system has no gust input")
     factor = case.power_factor
     n_settle, n_keep = int(round(settle / dt)), int(round(duration / dt))
+    if n_keep > MAX_STEPS:
+        raise ValueError(f"duration {duration:g} at dt = {dt:g} is {n_keep} steps, more than "
+                         f"the {MAX_STEPS} a recorded history holds")
     if n_keep < 2 * 20:
         raise ValueError(f"duration {duration:g} is too short for statistics at dt = {dt:g}")
     turbulent = _march(system, dt, n_settle, n_keep, dryden.generator(dt, seed))

@@ -2,7 +2,7 @@
 on one state that raises the closed-loop flutter speed most within an actuator bound)."""
 from __future__ import annotations
 
-from ..common import add_case_arguments, add_json, emit, harvester_from
+from ..common import add_case_arguments, add_json, add_u_range_arguments, emit, harvester_from
 
 DEFAULT_SAMPLE_RATE = 50.0  # the node's sample_rate, per simulated second
 
@@ -96,8 +96,7 @@ def register(sub) -> None:
     p.add_argument("--k-min", type=float, default=None, help="lowest gain (default -bound)")
     p.add_argument("--k-max", type=float, default=None, help="highest gain (default +bound)")
     p.add_argument("--n-scan", type=int, default=41, help="gains scanned before refining")
-    p.add_argument("--u-min", type=float, default=4.0)
-    p.add_argument("--u-max", type=float, default=12.0)
+    add_u_range_arguments(p, u_max=12.0)
     add_loop_arguments(p)
     add_json(p)
     p.set_defaults(func=run_flap_gain)

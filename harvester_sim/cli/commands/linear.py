@@ -2,7 +2,7 @@
 the linear analyses."""
 from __future__ import annotations
 
-from ..common import add_case_arguments, add_json, emit, harvester_from
+from ..common import add_case_arguments, add_json, add_u_range_arguments, emit, harvester_from
 from .closed_loop import add_flap_feedback_arguments, closed_loop_payload, feedback_from
 
 BRANCH_DEFAULT = [6.0, 6.2, 6.4, 6.6, 6.8, 7.0, 7.25, 7.5, 7.75, 8.0, 8.25, 8.5]
@@ -16,8 +16,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("flutter", help="linear flutter boundary U*_F and frequency")
     add_case_arguments(p, u_default=None)
-    p.add_argument("--u-min", type=float, default=4.0)
-    p.add_argument("--u-max", type=float, default=10.0)
+    add_u_range_arguments(p, u_max=10.0)
     add_flap_feedback_arguments(p)
     add_json(p)
     p.set_defaults(func=run_flutter)

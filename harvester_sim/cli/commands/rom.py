@@ -3,7 +3,7 @@ the paper's Sections 5.4-5.7, each with the paper's printed values beside."""
 from __future__ import annotations
 
 from ...model.parameters import TREATMENTS
-from ..common import Progress, add_json, emit
+from ..common import Progress, add_basis_arguments, add_json, emit
 
 
 def register(sub) -> None:
@@ -16,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--basis", nargs="+", default=None, metavar="SET",
                    help="comma lists of critical, second, flap, electrical, full "
                         "(default: the paper's eight)")
-    p.add_argument("--u-ref", type=float, default=7.0, help="construction point U*_ref")
+    add_basis_arguments(p, basis=False)
     add_json(p)
     p.set_defaults(func=run_basis_table)
 
@@ -44,9 +44,7 @@ def _reduction_arguments(p, speeds: str | None = None) -> None:
     if speeds is not None:
         p.add_argument("--u-star", type=float, nargs="+", default=None, metavar="U",
                        help=f"reduced velocities (default: the paper's, {speeds})")
-    p.add_argument("--u-ref", type=float, default=7.0, help="construction point U*_ref")
-    p.add_argument("--basis", default="critical,second",
-                   help="retained mode sets: comma list of critical, second, flap, electrical, full")
+    add_basis_arguments(p)
 
 
 def _given(value, default):
