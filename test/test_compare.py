@@ -1,4 +1,4 @@
-"""The offline comparison and the log summary (issue 6): a `model: both` log through
+"""The offline comparison and the log summary: a `model: both` log through
 U* = 6.8 -> 7.0 -> 7.5 (Eq. (areproj)) against tab:romfom, the two-log form, bad input."""
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mcap")
 
+from _cli import in_process  # noqa: E402
 from _runlog import paper_schedule, write_run_log  # noqa: E402
 
 from harvester_sim.cli.main import main  # noqa: E402
@@ -17,10 +18,7 @@ from harvester_sim.paper_values import Printed, load  # noqa: E402
 QUANTITIES = ("alpha", "xi", "delta", "v", "mean_power")
 
 
-def _cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+_cli = in_process
 
 
 @pytest.fixture(scope="module")
@@ -160,7 +158,7 @@ def test_bad_input_is_one_line_and_exit_2(short_log, tmp_path, capsys):
 @pytest.mark.slow
 def test_node_run_through_three_speeds_compares_like_tab_romfom(ros_env, tmp_path, capsys):
     """The sim node itself, `model: both`, U* = 6.8 -> 7.0 -> 7.5 set over ROS while it runs
-    as fast as possible, its log compared offline (issue 6 acceptance)."""
+    as fast as possible, its log compared offline."""
     from ros_harness import run_schedule
 
     path = tmp_path / "runs" / "both.mcap"

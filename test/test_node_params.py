@@ -1,4 +1,4 @@
-"""The node's parameters, change rules and pacing, without DDS traffic (issue 5).
+"""The node's parameters, change rules and pacing, without DDS traffic.
 
 The march (``harvester_sim.ros.live``), the pacer and the parameter table are ROS-free;
 the descriptors and the refusal reasons are checked on an in-process node.
@@ -76,7 +76,7 @@ def test_mounting_keeps_the_mechanics_and_discharges_chi_keeps_the_voltage():
     live.apply(*live.candidate({"mounting": "pitch"}))
     np.testing.assert_array_equal(live.states["nfom"][:V], x[:V])
     assert live.states["nfom"][V] == 0.0
-    assert live.systems["nfom"].info["mounting"] == "pitch"
+    assert live.systems["nfom"].case.mounting == "pitch"
 
 
 def test_reduced_state_is_carried_through_the_full_state():
@@ -99,7 +99,7 @@ def test_staged_changes_are_relative_to_each_other():
     assert second[1] is not None                                 # so it rebuilds
     live.apply(*first)
     live.apply(*second)
-    assert live.systems["nfom"].info["u_star"] == 7.0
+    assert live.systems["nfom"].case.u_star == 7.0
 
 
 def test_simulated_time_follows_tau_step_by_step():
@@ -142,7 +142,7 @@ def test_running_estimate_matches_the_measurement():
     live.advance(40000)
     est = live.lco("nfom")
     assert est["settled"]
-    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # MODEL.md 5.5
+    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # docs/model.md section 7
     assert est["alpha_deg"] == pytest.approx(3.0015, abs=5e-5)
     assert live.lco("nfom") is not None
     live.apply(*live.candidate({"u_star": 7.5}))

@@ -63,6 +63,10 @@ def gust_inputs(kind: str, n: int, dt: float, *, amplitude: float = 0.01, k: flo
     raise ValueError(f"gust must be one of {', '.join(GUSTS)}, got {kind!r}")
 
 
+MAX_STEPS = 2_000_000
+"""Most output steps of a recorded history (about 350 MB of states and series)."""
+
+
 def _check(kind, method, amplitude, k, duration, dt):
     if kind not in GUSTS:
         raise ValueError(f"gust must be one of {', '.join(GUSTS)}, got {kind!r}")
@@ -76,15 +80,17 @@ def _check(kind, method, amplitude, k, duration, dt):
     n = int(round(duration / dt))
     if n < 2:
         raise ValueError(f"duration {duration:g} is shorter than two steps of {dt:g}")
+    if n > MAX_STEPS:
+        raise ValueError(f"duration {duration:g} at dt = {dt:g} is {n} steps, more than the "
+                         f"{MAX_STEPS} a recorded history holds")
     return amplitude, k, duration, dt, n
 
 
 def _power_factor(system: PolynomialSystem) -> float | None:
-    """chi / r of the transducer, None without one (mounting none)."""
-    info = system.info
-    if system.full_dim <= V or info.get("mounting", "none") == "none":
+    """chi / r of the transducer, None without one (mounting none, or no case)."""
+    if system.full_dim <= V or system.case is None:
         return None
-    return info["chi"] / info["r"]
+    return system.case.power_factor
 
 
 def _quantities(x_full: np.ndarray, factor: float | None) -> dict:
@@ -106,7 +112,8 @@ def gust_response(system: PolynomialSystem, kind: str, *, amplitude: float = 0.0
         raise ValueError("a dryden gust needs the turbulence (intensity, length scale)")
     growth = float(np.linalg.eigvals(system.a).real.max())
     if growth >= 0.0:
-        raise ValueError(f"U* = {system.info.get('u_star')} is at or above the flutter boundary "
+        u_star = None if system.case is None else system.case.u_star
+        raise ValueError(f"U* = {u_star} is at or above the flutter boundary "
                          f"(growth rate {growth:+.3g}): the linear gust response is unbounded; "
                          f"for the limit cycle in turbulence use lco --gust dryden")
     if system.inputs <= GUST:

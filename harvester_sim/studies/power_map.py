@@ -21,6 +21,8 @@ DEFAULT_RS = tuple(float(10.0 ** (k / 4)) for k in range(-4, 9))
 DEFAULT_CHIS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0)
 """Eight couplings from 0.05 to 1.00 with 0.2 and 1.0 (the paper does not state its grid)."""
 
+DEFAULT_CHUNKS = 8
+"""Batches a sweep is split into for an executor when the caller does not say."""
 CELL_KEYS = ("chi", "r", "status", "mean_power", "mean_power_ref", "alpha_deg",
              "growth_rate", "blocks")
 
@@ -56,8 +58,8 @@ def power_map(u_star: float = 7.0, mounting: str = "plunge", chis=DEFAULT_CHIS, 
     """Mean power on the grid ``chis`` x ``rs`` (cells in row order: chi outer, r inner).
 
     ``executor``: None marches every cell in this process in one batch; otherwise the
-    cells go to ``executor.submit`` in ``chunks`` interleaved batches (default 4 per
-    worker when the executor tells its size, else 8). ``lco_options`` go to find_lcos
+    cells go to ``executor.submit`` in ``chunks`` interleaved batches (default
+    :data:`DEFAULT_CHUNKS`; the CLI gives 4 per local worker). ``lco_options`` go to find_lcos
     (dt, block_steps, tol, max_blocks, floor, backend). ``progress(done, total)`` is
     called as cells finish.
 
@@ -75,7 +77,7 @@ def power_map(u_star: float = 7.0, mounting: str = "plunge", chis=DEFAULT_CHIS, 
         rows = solve_cells(u_star, mounting, cells, section, aero, lco_options, progress)
     else:
         if chunks is None:
-            chunks = 4 * getattr(executor, "_max_workers", 2)
+            chunks = DEFAULT_CHUNKS
         if isinstance(chunks, bool) or not isinstance(chunks, int) or chunks < 1:
             raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
         # interleaved chunks spread the slow (marginal) cells over the workers
@@ -120,40 +122,8 @@ def write_csv(result: dict, path) -> None:
         raise ValueError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
-def plot_power_map(result: dict, path) -> None:
-    """fig:B-style map of the common-reference power over (log10 r, chi); masked cells grey,
-    the optimum marked (matplotlib, Agg backend)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    grid = np.ma.masked_invalid(power_grid(result))
-    x = np.log10(result["rs"])
-    y = np.array(result["chis"], dtype=float)
-
-    def edges(c):
-        if c.size == 1:
-            return np.array([c[0] - 0.5, c[0] + 0.5])
-        mid = 0.5 * (c[1:] + c[:-1])
-        return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.6")
-    mesh = ax.pcolormesh(edges(x), edges(y), grid, cmap=cmap, shading="flat")
-    fig.colorbar(mesh, ax=ax, label="mean power, common reference")
-    best = result["optimum"]
-    if best is not None:
-        ax.plot(np.log10(best["r"]), best["chi"], marker="*", color="red", markersize=14, linestyle="none",
-                label=f"optimum {best['mean_power_ref']:.3g} (chi = {best['chi']:g}, "
-                      f"r = {best['r']:.3g})")
-        ax.legend(loc="upper right", fontsize=8)
-    ax.set_xlabel("log10 r")
-    ax.set_ylabel("chi")
-    ax.set_title(f"{result['mounting']} mounting, U* = {result['u_star']:g} "
-                 "(grey: no converged cycle)", fontsize=10)
-    try:
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-    except OSError as exc:
-        raise ValueError(f"cannot write {path}: {exc.strerror or exc}") from None
-    finally:
-        plt.close(fig)
+def figure_map(result: dict) -> dict:
+    """One map of :func:`harvester_sim.plots.fig_b` (Fig. B) from a :func:`power_map` result."""
+    return {"mounting": result["mounting"], "chi": np.array(result["chis"], dtype=float),
+            "r": np.array(result["rs"], dtype=float), "power_ref": power_grid(result),
+            "optimum": result["optimum"]}

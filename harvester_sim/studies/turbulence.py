@@ -11,15 +11,13 @@ effect of the turbulence is read against the same window and step.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..march import initial_state, integrate
 from ..model.parameters import check_real
 from ..model.system import ALPHA, GUST, V, PolynomialSystem
 from ..model.turbulence import Dryden
-from .gust_response import batch_mean
+from .gust_response import MAX_STEPS, batch_mean
 
 CHUNK_STEPS = 20000
 PERCENTILES = (5, 50, 95)
@@ -76,20 +74,23 @@ def turbulent_lco(system: PolynomialSystem, dryden: Dryden, seed: int, *, durati
     dt = check_real("dt", dt, positive=True)
     if isinstance(bins, bool) or int(bins) != bins or bins < 1:
         raise ValueError(f"bins must be an integer >= 1, got {bins!r}")
-    info = system.info
-    if info.get("mounting", "none") == "none" or system.full_dim <= V:
+    case = system.case
+    if case is None or case.mounting == "none" or system.full_dim <= V:
         raise ValueError("the harvested power needs a transducer (mounting is 'none')")
     if system.inputs <= GUST:
         raise ValueError("the system has no gust input")
-    factor = info["chi"] / info["r"]
+    factor = case.power_factor
     n_settle, n_keep = int(round(settle / dt)), int(round(duration / dt))
+    if n_keep > MAX_STEPS:
+        raise ValueError(f"duration {duration:g} at dt = {dt:g} is {n_keep} steps, more than "
+                         f"the {MAX_STEPS} a recorded history holds")
     if n_keep < 2 * 20:
         raise ValueError(f"duration {duration:g} is too short for statistics at dt = {dt:g}")
     turbulent = _march(system, dt, n_settle, n_keep, dryden.generator(dt, seed))
     calm = _march(system, dt, n_settle, n_keep)
     tau = dt * (n_settle + 1 + np.arange(n_keep))
     sl = slice(None, None, history_every)
-    return {"u_star": info.get("u_star"), "dt": dt, "settle": settle, "duration": duration,
+    return {"u_star": case.u_star, "dt": dt, "settle": settle, "duration": duration,
             "gust": {"kind": "dryden", "intensity": dryden.intensity,
                      "length_scale": dryden.length_scale, "seed": seed,
                      "sample_std": float(np.std(turbulent["w_g"]))},

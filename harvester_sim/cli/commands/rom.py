@@ -1,8 +1,9 @@
 """rom-table, basis-table, rom-linear, coupling-table, rom-voltage: the NROM studies of
-issue 4 (paper Sections 5.4-5.7), each with the paper's printed values beside."""
+the paper's Sections 5.4-5.7, each with the paper's printed values beside."""
 from __future__ import annotations
 
-from ..common import Progress, add_json, emit
+from ...model.parameters import TREATMENTS
+from ..common import Progress, add_basis_arguments, add_json, emit
 
 
 def register(sub) -> None:
@@ -15,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--basis", nargs="+", default=None, metavar="SET",
                    help="comma lists of critical, second, flap, electrical, full "
                         "(default: the paper's eight)")
-    p.add_argument("--u-ref", type=float, default=7.0, help="construction point U*_ref")
+    add_basis_arguments(p, basis=False)
     add_json(p)
     p.set_defaults(func=run_basis_table)
 
@@ -43,9 +44,7 @@ def _reduction_arguments(p, speeds: str | None = None) -> None:
     if speeds is not None:
         p.add_argument("--u-star", type=float, nargs="+", default=None, metavar="U",
                        help=f"reduced velocities (default: the paper's, {speeds})")
-    p.add_argument("--u-ref", type=float, default=7.0, help="construction point U*_ref")
-    p.add_argument("--basis", default="critical,second",
-                   help="retained mode sets: comma list of critical, second, flap, electrical, full")
+    add_basis_arguments(p)
 
 
 def _given(value, default):
@@ -107,14 +106,14 @@ def run_rom_linear(args) -> int:
 
     def text():
         lines = ["Growth rate of the flutter branch (paper in brackets)",
-                 f"{'U*':>5} " + " ".join(f"{k:>22}" for k in ("fom", "expand", "reproject"))]
+                 f"{'U*':>5} " + " ".join(f"{k:>22}" for k in ("fom", *TREATMENTS))]
         for row in table["rows"]:
             lines.append(f"{row['u_star']:5.2f} " + " ".join(
-                f"{row[k]:+10.6f} [{row['paper'].get(k, ''):>9}]" for k in ("fom", "expand", "reproject")))
+                f"{row[k]:+10.6f} [{row['paper'].get(k, ''):>9}]" for k in ("fom", *TREATMENTS)))
         hopf = table["hopf"]
-        paper_hopf = {k: text_values[f"hopf_{k}"]["value"] for k in ("fom", "expand", "reproject")}
+        paper_hopf = {k: text_values[f"hopf_{k}"]["value"] for k in ("fom", *TREATMENTS)}
         lines.append("Hopf point: " + ", ".join(
-            f"{k} {_num(hopf[k], '.4f')} [{paper_hopf[k]}]" for k in ("fom", "expand", "reproject")))
+            f"{k} {_num(hopf[k], '.4f')} [{paper_hopf[k]}]" for k in ("fom", *TREATMENTS)))
         study = table["order_study"]
         lines.append(f"Eq. (aexp) at U* = {study['u_star']:g} by order K (FOM {study['fom']:.6f}): "
                      + ", ".join(f"K={k} {v:.6f}" for k, v in study["expand"].items()))
