@@ -51,7 +51,7 @@ def test_default_log_is_a_rosbag2_folder_with_exact_cdr_on_every_topic(ros_env, 
             assert bytes(again) == bytes(raw), (connection.topic, kind)
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
     expected = {f"/{m}/{t}" for m in ("nfom", "nrom")
-                for t in ("voltage", "power", "joint_states", "state", "lco")}
+                for t in ("voltage", "power", "joint_states", "state", "lco", "markers")}
     expected |= {"/clock", "/diagnostics", "/parameter_events"}
     assert set(counts) == expected, counts
 

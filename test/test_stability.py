@@ -108,13 +108,19 @@ def test_small_r_marches_to_the_fine_step_answer(stiff_fine, capsys):
 
 
 def test_a_coarse_step_past_flutter_is_a_cycle_not_decayed(capsys):
-    code, out, _ = _cli(capsys, "lco", "--u-star", "7", "--dt", "5", "--block-steps", "400",
+    paper = find_lco(nfom(7.0, harvester=Harvester("plunge", 0.2, 1.0)))
+    # the library takes any step: dt = 5 is sub-stepped, not marched to a false decay
+    coarse = find_lco(nfom(7.0, harvester=Harvester("plunge", 0.2, 1.0)), dt=5.0,
+                      block_steps=400)
+    assert coarse.growth_rate > 0 and coarse.status == "converged" and coarse.substeps > 1
+    # a stable step is not an accurate one: Heun's O(h^2) error at h = 5/17 is 0.1 %
+    assert coarse.alpha_deg == pytest.approx(paper.alpha_deg, rel=5e-3)
+    # the CLI takes the node's range of dt ([0.001, 0.5]); its top is sub-stepped too
+    code, out, _ = _cli(capsys, "lco", "--u-star", "7", "--dt", "0.5", "--block-steps", "2000",
                         "--json")
     payload = json.loads(out)
     assert code == 0 and payload["growth_rate"] > 0
     assert payload["status"] == "converged" and payload["substeps"] > 1
-    paper = find_lco(nfom(7.0, harvester=Harvester("plunge", 0.2, 1.0)))
-    # a stable step is not an accurate one: Heun's O(h^2) error at h = 5/7 is 0.1 %
     assert payload["alpha_deg"] == pytest.approx(paper.alpha_deg, rel=5e-3)
 
 
