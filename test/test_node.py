@@ -302,7 +302,7 @@ def test_clean_shutdown_finishes_the_log(start, probe, tmp_path, sig):
                 assert msg.clock.sec * 10**9 + msg.clock.nanosec == timestamp
                 last_clock = max(last_clock, timestamp)
     assert decoded == counts
-    assert counts["/voltage"] == math.floor(last_clock * 1e-9 * FAST["sample_rate"] + 1e-6)
+    assert counts["/voltage"] == math.floor(last_clock * 1e-9 * FAST["sample_rate"] + 1e-6) + 1
 
 
 def test_a_namespace_moves_the_whole_harvester(start, probe):
@@ -329,7 +329,7 @@ def test_bad_configuration_is_a_clear_error(ros_env, tmp_path):
         assert text in proc.output and "Traceback" not in proc.output
     # the CLI route is the same entry point
     out = subprocess.run([str(Path(sys.prefix) / "bin" / "harvester-sim"), "node", "--ros-args",
-                          "-p", "u_star:=7"], env=ros_env, cwd=tmp_path, capture_output=True,
+                          "-p", "u_star:=fast"], env=ros_env, cwd=tmp_path, capture_output=True,
                          text=True, timeout=60)
     assert out.returncode == 2 and "double" in out.stderr and "Traceback" not in out.stderr
     # malformed --ros-args (an empty value needs quoting, -p "log_path:=''"): rcl's reason

@@ -10,8 +10,10 @@ the simulated time, and applies parameter changes between steps:
   (the transducer moved to another degree of freedom starts discharged);
 * dt, omega_alpha, divergence_bound: only the stepping changes.
 
-Simulated time is accumulated step by step, sim_time += dt / (U* omega_alpha), so a run
-with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t).
+Simulated time is piecewise uniform: within a segment of constant step length
+h = dt / (U* omega_alpha) step j lies at segment_start + j h (an integer j, never a running
+sum), and a change of U*, dt or omega_alpha starts a new segment at the current time, so a
+run with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t).
 """
 from __future__ import annotations
 
@@ -47,6 +49,10 @@ def build_systems(config: dict) -> dict[str, PolynomialSystem]:
     return systems
 
 
+def _step_seconds(config: dict) -> float:
+    return config["dt"] / (config["u_star"] * config["omega_alpha"])
+
+
 def checked_config(config: dict) -> dict:
     """The march's keys of ``config``, each validated (ValueError with the reason)."""
     out = {}
@@ -66,6 +72,9 @@ class Chunk:
     sim_time: np.ndarray
     full: dict[str, np.ndarray]      # (n, 15) reconstructed full states
     reduced: dict[str, np.ndarray]   # (n, q) the system's own coordinates
+    segment_start: float = 0.0       # sim_time[i] = segment_start + step_seconds * (first + i)
+    step_seconds: float = 0.0
+    first: int = 0                   # segment step number of the first step
 
     def __len__(self) -> int:
         return self.tau.size
@@ -78,7 +87,7 @@ class LiveMarch:
         self.config = checked_config(config)
         self.systems = systems or build_systems(self.config)
         self.tau = 0.0
-        self.sim_time = 0.0
+        self.segment_start, self.segment_steps = 0.0, 0
         self.steps = 0
         self.reset()
 
@@ -86,7 +95,20 @@ class LiveMarch:
     @property
     def step_seconds(self) -> float:
         """Simulated seconds per step: dtau / (U* omega_alpha)."""
-        return self.config["dt"] / (self.config["u_star"] * self.config["omega_alpha"])
+        return _step_seconds(self.config)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds: segment_start + segment_steps * step_seconds."""
+        return self.segment_start + self.step_seconds * self.segment_steps
+
+    def current(self) -> Chunk:
+        """The current state as a chunk of one step (step segment_steps of the segment)."""
+        return Chunk(tau=np.array([self.tau]), sim_time=np.array([self.sim_time]),
+                     full={n: s.reconstruct(self.states[n])[None] for n, s in self.systems.items()},
+                     reduced={n: np.array(z, dtype=float)[None] for n, z in self.states.items()},
+                     segment_start=self.segment_start, step_seconds=self.step_seconds,
+                     first=self.segment_steps)
 
     def reset(self) -> None:
         """Back to the paper's initial condition; tau and the clock keep running forward."""
@@ -128,6 +150,8 @@ class LiveMarch:
                 self.states[name] = np.array(z, dtype=float)
             self.systems = systems
             self._clear_history()
+        if _step_seconds(config) != self.step_seconds:
+            self.segment_start, self.segment_steps = self.sim_time, 0
         self.config = config
 
     # -- stepping ----------------------------------------------------------------
@@ -150,13 +174,18 @@ class LiveMarch:
                               f"(it {why}); the march is stopped, ~/reset restarts it")
             reduced[name], full[name] = z, x
         k = np.arange(1, valid + 1)
-        chunk = Chunk(tau=self.tau + dt * k, sim_time=self.sim_time + self.step_seconds * k,
+        j = self.segment_steps + k
+        chunk = Chunk(tau=self.tau + dt * k,
+                      sim_time=self.segment_start + self.step_seconds * j,
                       full={n: x[:valid] for n, x in full.items()},
-                      reduced={n: z[:valid] for n, z in reduced.items()})
+                      reduced={n: z[:valid] for n, z in reduced.items()},
+                      segment_start=self.segment_start, step_seconds=self.step_seconds,
+                      first=self.segment_steps + 1)
         if valid:
             for name in self.systems:
                 self.states[name] = reduced[name][valid - 1].copy()
-            self.tau, self.sim_time = float(chunk.tau[-1]), float(chunk.sim_time[-1])
+            self.tau = float(chunk.tau[-1])
+            self.segment_steps += valid
             self.steps += valid
             self._remember(chunk)
         return chunk

@@ -1,25 +1,30 @@
-"""The ``sim`` node: the live harvester marched in real time (issue 5), logged (issue 6).
+"""The ``sim`` node: the live harvester marched in real time, published and logged.
 
 ``ros2 run harvester_sim sim`` and ``harvester-sim node`` both run :func:`main`. One
 timer tick asks the pacer how many whole Heun steps the wall clock owes, marches them
-(``LiveMarch``), publishes the samples that fell due, the clock and the log records.
-Parameter callbacks validate and build a change (``LiveMarch.candidate``) and stage it;
-the tick applies staged changes before it steps. Everything runs in one executor
-thread, so a service or a change is always handled between two steps.
+(``LiveMarch``) in pieces, publishing the samples that fell due (``Sampler``) as it goes,
+within a fixed wall-time budget, then the clock and the periodic reports. Parameter
+callbacks validate and build a change (``LiveMarch.candidate``) and stage it; the tick
+applies staged changes before it steps. Everything runs in one executor thread, so a
+service or a change is always handled between two steps, at most one tick budget late.
+Every callback is guarded: an unexpected exception stops the march as a fault, is logged
+once with its traceback and reported on /diagnostics; the node stays up, ~/reset recovers.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import signal
 import sys
 import threading
 import time
+import traceback
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -32,14 +37,20 @@ from . import messages
 from .live import LiveMarch
 from .pacing import Pacer
 from .parameters import PARAMETERS, check, defaults, descriptor
+from .sampling import Sampler
 
-TICK = 0.01                 # wall seconds between marches
-FAST_BUDGET = 0.01          # wall seconds of stepping per tick when unpaced (more starves services)
-MAX_TICK_COMPUTE = 0.5      # a paced tick owing more than this much work is a missed deadline
+TICK = 0.01                 # wall seconds between ticks
+TICK_BUDGET = 0.01          # wall seconds of marching and publishing per tick (services wait)
+PIECE = TICK_BUDGET / 4     # wall seconds per march piece: the budget is overrun by one piece
+RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
-SAMPLE_QOS = QoSProfile(depth=100)  # bursts of samples when running faster than real time
+SAMPLE_QOS = QoSProfile(depth=100)   # bursts of samples when running faster than real time
+SERVICE_QOS = QoSProfile(depth=1000)  # a burst of requests is queued, not dropped (as rclpy's
+                                      # parameter services)
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+"""Parameters rclpy itself declares on every node (TimeSource, TypeDescriptionService)."""
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
           ("joint_states", messages.JointState), ("state", messages.JointState),
           ("lco", messages.DiagnosticStatus))
@@ -50,38 +61,33 @@ class HarvesterNode(Node):
     """Node ``harvester_sim``: topics relative to its namespace, services private."""
 
     def __init__(self, **kwargs):
-        super().__init__("harvester_sim", **kwargs)
+        # overrides become parameters first, so that each can be checked by name and type
+        super().__init__("harvester_sim", automatically_declare_parameters_from_overrides=True,
+                         **kwargs)
         self.values = self._declare_parameters()
         self.march = LiveMarch(self.values)
         self.rtf, self.sample_rate = self.values["real_time_factor"], self.values["sample_rate"]
         self.paused = self.values["start_paused"]
-
-        several = len(self.march.systems) > 1
-        self.pubs = {name: {topic: self.create_publisher(
-            kind, f"{name}/{topic}" if several else topic, SAMPLE_QOS)
-            for topic, kind in TOPICS} for name in self.march.systems}
-        self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
-        self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_service(SetBool, "~/pause", self._on_pause)
-
-        self.log = self._open_log(self.values["log_path"])
         self._pending: list[tuple[dict, dict, dict | None]] = []
         self.accepted = self.applied = 0
-        self.add_pre_set_parameters_callback(_integers_as_doubles)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.internal_errors = 0
+        self._errors_logged: set = set()
+        self._create_interfaces()
+        self.log = self._open_log(self.values["log_path"])
 
+        self.march.advance(0)           # loads the compiled kernel before the clock starts
         now = time.monotonic()
         self.pacer = Pacer(self.rtf, now, self.march.sim_time)
-        self.capacity = 20000.0                     # steps per wall second, measured
-        self.sample_anchor, self.next_sample = self.march.sim_time, 1
+        self.capacity = 20000.0                     # steps (published) per wall second, measured
         self.missed = 0
-        self.max_lag_steps = 0.0
+        self.lag_steps = self.max_lag_steps = 0.0
+        self._last_missed = -math.inf
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
         self._diag_mark = (now, self.march.sim_time, self.march.steps)
         self.achieved = (0.0, 0.0)                  # real-time factor, steps per second
-        self.create_timer(TICK, self._tick)
+        self.sampler = Sampler(self.sample_rate, self.march.sim_time)
+        self._publish_samples(self.march.current())       # instant 0: the initial state
         self.get_logger().info(
             f"marching {'+'.join(self.march.systems)} at U* = {self.values['u_star']:g} "
             f"({self.values['mounting']}, chi = {self.values['chi']:g}, r = {self.values['r']:g}), "
@@ -90,19 +96,52 @@ class HarvesterNode(Node):
 
     # -- set-up ------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
+        """Declare the table's parameters with their descriptors; an override addressed to
+        this node (``-p``, ``--params-file``) sets the value, an integer for a double is the
+        double it means, and a key that names no parameter of the node is refused."""
+        known = {spec.name for spec in PARAMETERS} | set(ROS_PARAMETERS)
+        unknown = [name for name in self.get_parameters_by_prefix("") if name not in known]
+        if unknown:
+            raise ValueError(unknown_parameters(unknown))
         values = defaults()
         for spec in PARAMETERS:
-            try:
-                self.declare_parameter(spec.name, values[spec.name], descriptor(spec))
-            except InvalidParameterTypeException as exc:
-                raise ValueError(f"parameter {spec.name}: {exc} (write doubles as 7.0)") from None
-            except InvalidParameterValueException as exc:
-                raise ValueError(f"parameter {spec.name}: {exc}") from None
-            values[spec.name] = self.get_parameter(spec.name).value
+            if self.has_parameter(spec.name):
+                value = self.get_parameter(spec.name).value
+                self.undeclare_parameter(spec.name)
+                if type(spec.default) is float and type(value) is int:
+                    value = float(value)
+                values[spec.name] = value
             reason = check(spec.name, values[spec.name])
             if reason:
                 raise ValueError(reason)
+            try:
+                self.declare_parameter(spec.name, values[spec.name], descriptor(spec),
+                                       ignore_override=True)
+            except InvalidParameterValueException as exc:
+                raise ValueError(f"parameter {spec.name}: {exc}") from None
         return values
+
+    def _create_interfaces(self) -> None:
+        """Every publisher, service, parameter callback and timer of the node."""
+        several = len(self.march.systems) > 1
+        self.pubs = {name: {topic: self.create_publisher(
+            kind, f"{name}/{topic}" if several else topic, SAMPLE_QOS)
+            for topic, kind in TOPICS} for name in self.march.systems}
+        self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
+        self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
+        self.create_service(Trigger, "~/reset", self._guarded("~/reset", self._on_reset,
+                                                              _failed_response),
+                            qos_profile=SERVICE_QOS)
+        self.create_service(SetBool, "~/pause", self._guarded("~/pause", self._on_pause,
+                                                              _failed_response),
+                            qos_profile=SERVICE_QOS)
+        self.add_pre_set_parameters_callback(_integers_as_doubles)
+        self.add_on_set_parameters_callback(self._guarded(
+            "the parameter callback", self._on_set_parameters,
+            lambda params, message: SetParametersResult(successful=False, reason=message)))
+        # steady time: with use_sim_time the node's clock would wait for the /clock it publishes
+        self.create_timer(TICK, self._guarded("the tick", self._tick),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _open_log(self, path: str):
         if not path:
@@ -126,6 +165,37 @@ class HarvesterNode(Node):
         if self.log is not None:
             self.log.write(pub.topic_name, msg, messages.sim_ns(sim_time_s))
 
+    # -- the last line of defence -------------------------------------------------
+    def _guarded(self, where: str, callback, answer=None):
+        """``callback``, with any exception caught at the boundary: the march stops as for
+        a divergence fault and ``answer(*args, message)`` (if given) is returned."""
+        def run(*args):
+            try:
+                return callback(*args)
+            except Exception:  # noqa: BLE001 - the node outlives a failing callback
+                message = self._internal_error(where)
+                return answer(*args, message) if answer is not None else None
+        return run
+
+    def _internal_error(self, where: str) -> str:
+        """Stop the march on the exception being handled; log each distinct one once, with
+        its traceback; report it on /diagnostics. Returns the fault message."""
+        exc = sys.exc_info()[1]
+        self.internal_errors += 1
+        fault = (f"internal error in {where}: {type(exc).__name__}: {exc}; "
+                 "the march is stopped, ~/reset restarts it")
+        key = (where, type(exc).__name__, str(exc))
+        if key not in self._errors_logged:
+            self._errors_logged.add(key)
+            self.get_logger().error(f"{fault}\n{traceback.format_exc().rstrip()}")
+        if not self.march.fault:
+            self.march.fault = self.reported_fault = fault
+            try:
+                self._publish_diagnostics()
+            except Exception:  # noqa: BLE001 - the report itself failed; the log has it
+                pass
+        return fault
+
     # -- parameters and services -------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
@@ -143,7 +213,8 @@ class HarvesterNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_pending(self) -> None:
-        for changes, config, systems in self._pending:
+        while self._pending:
+            changes, config, systems = self._pending.pop(0)   # a failing change is dropped
             self.march.apply(config, systems)
             self.values.update(changes)
             if "real_time_factor" in changes:
@@ -151,13 +222,13 @@ class HarvesterNode(Node):
                 self.pacer.rebase(time.monotonic(), self.march.sim_time, self.rtf)
             if "sample_rate" in changes:
                 self.sample_rate = changes["sample_rate"]
-                self.sample_anchor, self.next_sample = self.march.sim_time, 1
+                self.sampler.restart(self.sample_rate, self.march.sim_time)
+                self._publish_samples(self.march.current())
             if self.log is not None:
                 self.log.write("/parameter_events", messages.parameter_event(
                     self.get_fully_qualified_name(), changes, self.march.sim_time),
                     messages.sim_ns(self.march.sim_time))
             self.applied += 1
-        self._pending.clear()
 
     def _on_reset(self, request, response):
         self._apply_pending()
@@ -195,38 +266,43 @@ class HarvesterNode(Node):
             self._publish_diagnostics()
 
     def _march(self, now: float) -> None:
+        """March the steps owed at ``now`` (unpaced: as many as fit) in pieces, publishing
+        each piece's samples, until done or TICK_BUDGET wall seconds are spent. A paced
+        tick that ends still owing steps is a missed deadline."""
         step = self.march.step_seconds
-        if self.pacer.unpaced:
-            n = max(1, int(self.capacity * FAST_BUDGET))
-        else:
-            n = self.pacer.owed_steps(now, self.march.sim_time, step)
-            cap = max(100, int(self.capacity * MAX_TICK_COMPUTE))
-            if n > cap:
-                n, self.missed = cap, self.missed + 1
-        if n == 0:
-            return
-        start = time.perf_counter()
-        chunk = self.march.advance(n)
-        elapsed = time.perf_counter() - start
-        if n >= 50 and elapsed > 0:
-            self.capacity = 0.8 * self.capacity + 0.2 * n / elapsed
-        if len(chunk):
+        owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
+            now, self.march.sim_time, step)
+        marched = 0
+        while owed > 0 and not self.march.fault:
+            n = int(min(owed, max(1, self.capacity * PIECE)))
+            start = time.perf_counter()
+            chunk = self.march.advance(n)
             self._publish_samples(chunk)
+            self._measure_capacity(n, time.perf_counter() - start)
+            owed -= n
+            marched += len(chunk)
+            if time.monotonic() - now >= TICK_BUDGET:
+                break
+        if marched:
             self._publish(self.clock_pub, messages.clock(self.march.sim_time), self.march.sim_time)
         if not self.pacer.unpaced and not self.march.fault:
-            lag = (self.pacer.target(now) - self.march.sim_time) / step
-            self.max_lag_steps = max(self.max_lag_steps, lag)
+            if owed > 0:
+                self.missed += 1
+                self._last_missed = now
+            self.lag_steps = (self.pacer.target(now) - self.march.sim_time) / step
+            self.max_lag_steps = max(self.max_lag_steps, self.lag_steps)
+
+    def _measure_capacity(self, steps: int, seconds: float) -> None:
+        """Steps marched and published per wall second (a running mean over pieces)."""
+        if seconds > 0:
+            self.capacity = 0.7 * self.capacity + 0.3 * steps / seconds
 
     def _publish_samples(self, chunk) -> None:
-        """Publish the first step at or after each sample instant k / sample_rate."""
-        period = 1.0 / self.sample_rate
-        last = math.floor((chunk.sim_time[-1] - self.sample_anchor) / period + 1e-9)
-        if last < self.next_sample:
-            return
-        instants = self.sample_anchor + period * np.arange(self.next_sample, last + 1)
-        self.next_sample = last + 1
+        """Publish the first step at or after each sample instant (``Sampler``), once."""
+        chosen = self.sampler.select(chunk.segment_start, chunk.step_seconds, chunk.first,
+                                     len(chunk))
         chi, r = self.march.config["chi"], self.march.config["r"]
-        for i in np.unique(np.searchsorted(chunk.sim_time, instants - 1e-12)):
+        for i in chosen:
             t, tau = float(chunk.sim_time[i]), float(chunk.tau[i])
             for name, pubs in self.pubs.items():
                 x = chunk.full[name][i]
@@ -268,13 +344,14 @@ class HarvesterNode(Node):
             self.achieved = ((t - t0) / (now - wall0), (steps - steps0) / (now - wall0))
             self._diag_mark = (now, t, steps)
         fqn = self.get_fully_qualified_name()
-        behind = not self.pacer.unpaced and self.missed > 0
+        behind = not self.pacer.unpaced and now - self._last_missed < RECOVERY_PERIOD
         if self.march.fault:
             level, text = "error", self.march.fault
         elif self.paused:
             level, text = "ok", "paused"
         elif behind:
-            level, text = "warn", f"cannot keep up: {self.missed} missed deadlines"
+            level, text = "warn", (f"cannot keep up: real_time_factor {self.achieved[0]:.3g} of "
+                                   f"{self.rtf:g}, {self.missed} missed deadlines")
         else:
             level, text = "ok", "running"
         config = self.march.config
@@ -282,9 +359,11 @@ class HarvesterNode(Node):
             "sim_time": t, "tau": self.march.tau, "steps": steps,
             "real_time_factor": self.rtf, "achieved_real_time_factor": self.achieved[0],
             "steps_per_second": self.achieved[1], "step_seconds": self.march.step_seconds,
-            "max_lag_steps": self.max_lag_steps, "missed_deadlines": self.missed,
-            "paused": self.paused, "parameter_changes_accepted": self.accepted,
-            "parameter_changes_applied": self.applied, **config}, fqn)]
+            "lag_steps": self.lag_steps, "max_lag_steps": self.max_lag_steps,
+            "missed_deadlines": self.missed, "paused": self.paused,
+            "parameter_changes_accepted": self.accepted,
+            "parameter_changes_applied": self.applied, "internal_errors": self.internal_errors,
+            **config}, fqn)]
         for name, system in self.march.systems.items():
             statuses.append(messages.status(
                 f"harvester_sim: {name}", "error" if self.march.fault else "ok",
@@ -305,6 +384,23 @@ class HarvesterNode(Node):
         if self.log is not None:
             self.log.close()
             self.log = None
+
+
+def _failed_response(request, response, message: str):
+    response.success = False
+    response.message = message
+    return response
+
+
+def unknown_parameters(names: list[str]) -> str:
+    """One line naming each unknown key and the closest parameter of the node."""
+    known = [spec.name for spec in PARAMETERS]
+    parts = []
+    for name in names:
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.0)
+        parts.append(f"{name!r} (closest: {close[0]})" if close else repr(name))
+    return (f"unknown parameter{'s' if len(names) > 1 else ''} {', '.join(parts)}; "
+            f"the parameters are {', '.join(known)}")
 
 
 def _integers_as_doubles(params: list[Parameter]) -> list[Parameter]:

@@ -1,0 +1,81 @@
+"""Which marched steps the node publishes: the first step at or after each sample instant.
+
+ROS-free. The instants are s_k = anchor + k / rate, k = 0, 1, 2, ... (simulated seconds).
+The march's time is piecewise uniform: within a *segment* of constant step length h
+(constant U*, dtau, omega_alpha) step j lies at t_j = start + j h, j an integer. Sampling
+works on those integers: with
+
+    K(j) = floor((start - anchor + (j + TOLERANCE) h) rate) + 1,
+
+the number of instants at or before step j, step j is the sample of every instant k with
+K(j - 1) <= k < K(j), so it is published when K(j) > K(j - 1). K is evaluated only at the
+steps being offered and never decreases in j (every operation in it is monotone), so
+
+* a selected position is one of the offered steps (in range by construction),
+* every instant is taken exactly once, by the first step at or after it,
+* selected steps, hence sample times, strictly increase,
+* after the march reaches T = anchor + j h, K(j) = floor((T - anchor) rate) + 1 instants
+  have been taken.
+
+TOLERANCE counts a step that precedes an instant by less than a millionth of a step as at
+the instant: where instants and steps are commensurate (the defaults: 28 steps a sample)
+rounding then cannot move a sample to the next step. When the rate exceeds the step rate
+several instants share one step, which is published once.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TOLERANCE = 1e-6
+"""In steps: a step this close before an instant is at it."""
+
+
+class Sampler:
+    """The first step at or after each instant ``anchor + k / rate``, k = 0, 1, ...
+
+    Offer every step of the march once, in order, with :meth:`select`; it returns the
+    positions of the offered steps that are samples. ``taken`` is the number of instants
+    covered so far. :meth:`restart` begins new instants (a new rate) at a new anchor; a
+    step at or before the last sample is never selected again.
+    """
+
+    def __init__(self, rate: float, anchor: float):
+        self.last = -math.inf          # time of the last selected step
+        self.restart(rate, anchor)
+
+    def restart(self, rate: float, anchor: float) -> None:
+        """Instants ``anchor + k / rate`` from k = 0 on."""
+        if not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"rate must be finite and > 0, got {rate!r}")
+        self.rate = float(rate)
+        self.anchor = float(anchor)
+        self.taken = 0
+
+    def instant(self, k):
+        """Simulated time of instant(s) ``k``."""
+        return self.anchor + np.asarray(k) / self.rate
+
+    def covered(self, start: float, step: float, j) -> np.ndarray:
+        """K(j): how many instants lie at or before step(s) ``j`` of the segment that
+        begins at ``start`` with step length ``step``."""
+        j = np.asarray(j, dtype=float)
+        return np.floor((start - self.anchor + (j + TOLERANCE) * step) * self.rate).astype(
+            np.int64) + 1
+
+    def select(self, start: float, step: float, first: int, count: int) -> np.ndarray:
+        """Positions (0 .. count-1) of the samples among steps ``first .. first+count-1``
+        of the segment (step j at ``start + step * j``)."""
+        if count <= 0:
+            return np.zeros(0, dtype=np.int64)
+        j = np.arange(first, first + count)
+        k = self.covered(start, step, j)
+        before = np.maximum(np.concatenate(([self.taken], k[:-1])), self.taken)
+        positions = np.flatnonzero(k > before)
+        self.taken = max(self.taken, int(k[-1]))
+        times = start + step * j[positions]
+        later = times > self.last
+        if later.any():
+            self.last = float(times[later][-1])
+        return positions[later]
