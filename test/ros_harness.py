@@ -14,12 +14,20 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 
 class NodeProcess:
-    """``sim --ros-args -p k:=v ...`` in the background; stderr kept for diagnosis."""
+    """``sim --ros-args -p k:=v ...`` in the background; stderr kept for diagnosis.
+
+    ``executable``: the program (default the installed ``sim``), or a list that starts the
+    command line (e.g. an interpreter and a wrapper script)."""
 
     def __init__(self, env: dict, params: dict, cwd: Path, executable=None, extra=()):
-        args = [str(executable or Path(sys.prefix) / "bin" / "sim"), "--ros-args"]
+        if isinstance(executable, (list, tuple)):
+            args = [str(part) for part in executable] + ["--ros-args"]
+        else:
+            args = [str(executable or Path(sys.prefix) / "bin" / "sim"), "--ros-args"]
         for key, value in params.items():
             args += ["-p", f"{key}:={_ros_value(value)}"]
         args += list(extra)
@@ -158,3 +166,27 @@ def latest_status(diagnostics: list, name: str):
             if status.name == name:
                 return status
     return None
+
+
+@pytest.fixture
+def start(ros_env, tmp_path):
+    """start(params, **NodeProcess options) -> running NodeProcess; every node is stopped
+    at teardown."""
+    procs = []
+
+    def _start(params, **kw):
+        proc = NodeProcess(ros_env, params, tmp_path, **kw)
+        procs.append(proc)
+        proc.wait_started()
+        return proc
+    yield _start
+    for proc in procs:
+        proc.stop(timeout=10.0)
+
+
+@pytest.fixture
+def probe(ros_env):
+    """A Probe on the test's domain, closed at teardown."""
+    p = Probe(ros_env)
+    yield p
+    p.close()

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ros_harness import NodeProcess, Probe, latest_status, values
+from ros_harness import NodeProcess, latest_status, probe, start, values  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -48,28 +48,6 @@ def offline_v(model: str, u_star: float, mounting: str = "plunge") -> float:
     result = find_lco(system)
     assert result.status == "converged"
     return result.v
-
-
-@pytest.fixture
-def start(ros_env, tmp_path):
-    """start(params) -> running NodeProcess; every node is stopped at teardown."""
-    procs = []
-
-    def _start(params, **kw):
-        proc = NodeProcess(ros_env, params, tmp_path, **kw)
-        procs.append(proc)
-        proc.wait_started()
-        return proc
-    yield _start
-    for proc in procs:
-        proc.stop(timeout=10.0)
-
-
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
 
 
 def settled_after(lco: list, tau_min: float, **case):
