@@ -6,6 +6,7 @@ tests (and other test files) never share ROS state.
 """
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -190,3 +191,58 @@ def probe(ros_env):
     p = Probe(ros_env)
     yield p
     p.close()
+
+
+def round_trips(probe, send, count: int, timeout: float = 10.0) -> list[float]:
+    """Wall seconds of ``count`` request/response round trips, one after another;
+    ``send(i)`` sends request i and returns its future."""
+    seconds = []
+    for i in range(count):
+        t0 = time.perf_counter()
+        future = send(i)
+        probe.spin_until(future.done, timeout, f"response {i}")
+        seconds.append(time.perf_counter() - t0)
+    return seconds
+
+
+def burst(probe, send, count: int, timeout: float = 30.0) -> int:
+    """Send ``count`` requests at once, then wait for them: how many were answered."""
+    futures = [send(i) for i in range(count)]
+    try:
+        probe.spin_until(lambda: all(f.done() for f in futures), timeout, "a burst answered")
+    except AssertionError:
+        pass
+    return sum(f.done() and f.result() is not None for f in futures)
+
+
+def percentile(values, q: float) -> float:
+    """The q-th percentile (0..100), nearest rank."""
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, math.ceil(q / 100 * len(ordered)) - 1))]
+
+
+class Services:
+    """Clients of the node's set_parameters, ~/pause and ~/reset, deep enough for a burst;
+    ``send[name](i)`` sends the i-th request of that kind (valid changes, pause/resume
+    alternating, reset)."""
+
+    DEPTH = 1000
+
+    def __init__(self, probe, node: str = "/harvester_sim"):
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+        from rclpy.qos import QoSProfile
+        from std_srvs.srv import SetBool, Trigger
+
+        qos = QoSProfile(depth=self.DEPTH)
+        params = AsyncParameterClient(probe.node, node, qos_profile=qos)
+        pause = probe.node.create_client(SetBool, f"{node}/pause", qos_profile=qos)
+        reset = probe.node.create_client(Trigger, f"{node}/reset", qos_profile=qos)
+        assert params.wait_for_services(10.0), "parameter services of the node not found"
+        assert pause.wait_for_service(10.0) and reset.wait_for_service(10.0)
+        self.send = {
+            "set_parameters": lambda i: params.set_parameters(
+                [Parameter("u_star", value=7.0 + 0.01 * (i % 2))]),
+            "pause": lambda i: pause.call_async(SetBool.Request(data=i % 2 == 0)),
+            "reset": lambda i: reset.call_async(Trigger.Request()),
+        }

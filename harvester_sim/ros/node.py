@@ -39,8 +39,8 @@ from .pacing import Pacer
 from .parameters import PARAMETERS, check, defaults, descriptor
 from .sampling import Sampler
 
-TICK = 0.01                 # wall seconds between ticks
-TICK_BUDGET = 0.01          # wall seconds of marching and publishing per tick (services wait)
+TICK = 0.005                # wall seconds between ticks
+TICK_BUDGET = 0.005         # wall seconds of work per tick: a request waits at most ~2 ticks
 PIECE = TICK_BUDGET / 4     # wall seconds per march piece: the budget is overrun by one piece
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
@@ -250,24 +250,26 @@ class HarvesterNode(Node):
 
     # -- the tick ----------------------------------------------------------------
     def _tick(self) -> None:
-        self._apply_pending()
+        """Staged changes, the periodic reports, then the march in what is left of the
+        tick's budget (at least one piece)."""
         now = time.monotonic()
-        if not (self.paused or self.march.fault):
-            self._march(now)
-        if self.march.fault and self.reported_fault != self.march.fault:
-            self.reported_fault = self.march.fault
-            self.get_logger().error(self.march.fault)
-            self._publish_diagnostics()
+        self._apply_pending()
         if now - self._last_lco >= LCO_PERIOD:
             self._last_lco = now
             self._publish_lco()
         if now - self._last_diag >= DIAGNOSTICS_PERIOD:
             self._last_diag = now
             self._publish_diagnostics()
+        if not (self.paused or self.march.fault):
+            self._march(now)
+        if self.march.fault and self.reported_fault != self.march.fault:
+            self.reported_fault = self.march.fault
+            self.get_logger().error(self.march.fault)
+            self._publish_diagnostics()
 
     def _march(self, now: float) -> None:
         """March the steps owed at ``now`` (unpaced: as many as fit) in pieces, publishing
-        each piece's samples, until done or TICK_BUDGET wall seconds are spent. A paced
+        each piece's samples, until done or TICK_BUDGET wall seconds after ``now``. A paced
         tick that ends still owing steps is a missed deadline."""
         step = self.march.step_seconds
         owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
