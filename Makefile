@@ -10,7 +10,7 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-.PHONY: run test bench paper venv dev clean
+.PHONY: run test soak bench paper venv dev clean
 
 venv: $(VENV)/.installed
 dev: $(VENV)/.installed-dev
@@ -31,6 +31,9 @@ run: venv  ## the live harvester node on config/harvester_sim.yaml (Ctrl-C stops
 
 test: dev  ## the whole test suite
 	$(ROS_ENV) $(BIN)/python -m pytest -q test
+
+soak: dev  ## the node's long soak (~17 min): defaults, changes, as fast as possible
+	$(ROS_ENV) $(BIN)/python test/soak.py $(SOAK_ARGS)
 
 bench: dev  ## speed figures beside their baselines
 	$(ROS_ENV) $(BIN)/python bench/run.py

@@ -28,6 +28,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
+from harvester_sim.model.system import V  # noqa: E402
+
 FAST = {"real_time_factor": 0.0, "sample_rate": 70.0, "log_path": ""}
 """As fast as possible; 70 samples per simulated second = one every 20 steps at U* = 7
 (74 per cycle), so the sampled maximum is within 0.1 % of the true amplitude."""
@@ -60,25 +62,28 @@ def settled_after(lco: list, tau_min: float, **case):
     return v if ok else None
 
 
-def received_amplitude(probe, samples: list, count: int = 300) -> float:
-    """max |v| over the next ``count`` voltage messages (whole cycles at 70 Hz)."""
-    n0 = len(samples)
-    probe.spin_until(lambda: len(samples) >= n0 + count, 30, "voltage samples")
-    return max(abs(m.data) for _, m in samples[n0:])
+def received_amplitude(probe, states: list, tau_min: float, count: int = 300) -> float:
+    """max |v| over ``count`` received state samples at tau >= tau_min (whole cycles at
+    70 Hz). Chosen by their simulated time, not by when they arrive: a subscriber may be
+    far behind the node, and topics are not received in step with each other."""
+    def after():
+        return [m for _, m in states if m.effort[0] >= tau_min]
+    samples = probe.spin_until(lambda: len(after()) >= count and after(), 30, "state samples")
+    return max(abs(m.position[V]) for m in samples)
 
 
 @pytest.mark.parametrize("model", ["nfom", "nrom", "both"])
 def test_fast_run_settles_on_the_offline_limit_cycle(start, probe, model):
     names = ["nfom", "nrom"] if model == "both" else [model]
     prefix = {n: (f"/{n}" if model == "both" else "") for n in names}
-    volts = {n: probe.record(Float64, f"{prefix[n]}/voltage") for n in names}
+    states = {n: probe.record(JointState, f"{prefix[n]}/state") for n in names}
     lcos = {n: probe.record(DiagnosticStatus, f"{prefix[n]}/lco") for n in names}
     start({**FAST, "model": model})
     for name in names:
         est = probe.spin_until(lambda: settled_after(lcos[name], SETTLE_TAU), 60,
                                f"a settled {name} cycle")
         expected = offline_v(name, 7.0)
-        amplitude = received_amplitude(probe, volts[name])
+        amplitude = received_amplitude(probe, states[name], float(est["tau"]))
         assert amplitude == pytest.approx(expected, rel=5e-3), (name, amplitude, expected)
         assert float(est["v"]) == pytest.approx(expected, rel=5e-3)
     if model == "both":  # the two models really are different systems, in lockstep
@@ -86,20 +91,25 @@ def test_fast_run_settles_on_the_offline_limit_cycle(start, probe, model):
 
 
 def test_real_time_for_ten_seconds(start, probe):
-    volts = probe.record(Float64, "/voltage")
+    states = probe.record(JointState, "/state")
     clock = probe.record(Clock, "/clock")
     diag = probe.record(DiagnosticArray, "/diagnostics")
     start({"real_time_factor": 1.0, "sample_rate": 50.0, "log_path": ""})
     probe.spin_until(lambda: len(clock) > 10, 20, "/clock")
     probe.spin_for(1.0)
-    first = len(volts)
+    first = len(states)
     clock_first = len(clock)
     window = 10.0
-    t_start = time.monotonic()
     probe.spin_for(window)
-    got = sum(1 for t, _ in volts[first:] if t - t_start <= window)
-    rate = got / window
-    assert rate == pytest.approx(50.0, rel=0.02), rate
+    # every sample due in the window arrived: one per instant k / 50, each at the first
+    # step at or after its instant (the real-time rate is the drift check below)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for _, m in states[first:]])
+    k = np.floor(stamps * 50.0 + 1e-6)
+    late = stamps - k / 50.0                     # stamps are rounded to the nanosecond
+    assert np.all(np.diff(k) == 1), np.unique(np.diff(k))
+    assert np.all((late > -1e-9) & (late < 0.05 / (7.0 * 10.0))), late
+    assert k.size >= 0.9 * 50.0 * window, k.size
     # simulated time against the probe's wall clock, on the messages with the least
     # transport delay at each end of the window
     ticks = [(t, m.clock.sec + 1e-9 * m.clock.nanosec) for t, m in clock[clock_first:]]
@@ -117,19 +127,23 @@ def test_real_time_for_ten_seconds(start, probe):
 
 
 def test_parameter_changes_from_another_process(start, probe):
-    volts = probe.record(Float64, "/voltage")
+    states = probe.record(JointState, "/state")
     lco = probe.record(DiagnosticStatus, "/lco")
     diag = probe.record(DiagnosticArray, "/diagnostics")
     start(FAST)
     client = probe.parameters()
-    est = probe.spin_until(lambda: settled_after(lco, SETTLE_TAU), 60, "a settled cycle at 7")
+    probe.spin_until(lambda: settled_after(lco, SETTLE_TAU), 60, "a settled cycle at 7")
 
     (result,) = probe.set(client, u_star=7.5)
     assert result.successful, result.reason
-    tau_change = float(est["tau"])
-    probe.spin_until(lambda: settled_after(lco, tau_change + 2 * SETTLE_TAU, u_star=7.5), 60,
-                     "a settled cycle at 7.5")
-    amplitude = received_amplitude(probe, volts)
+    # the change applied at or before the first estimate that reports it
+    first = probe.spin_until(lambda: next((values(m) for _, m in lco
+                                           if values(m)["u_star"] == "7.5"), None), 10,
+                             "the change applied")
+    tau_change = float(first["tau"])
+    est = probe.spin_until(lambda: settled_after(lco, tau_change + 2 * SETTLE_TAU, u_star=7.5),
+                           60, "a settled cycle at 7.5")
+    amplitude = received_amplitude(probe, states, float(est["tau"]))
     assert amplitude == pytest.approx(offline_v("nfom", 7.5), rel=5e-3)
     assert amplitude > 1.2 * offline_v("nfom", 7.0)       # it really moved
 

@@ -78,13 +78,13 @@ class HarvesterNode(Node):
         self.march.advance(0)           # loads the compiled kernel before the clock starts
         now = time.monotonic()
         self.pacer = Pacer(self.rtf, now, self.march.sim_time)
-        self.capacity = 20000.0                     # steps (published) per wall second, measured
+        self.capacity = 20000.0                     # steps (published) per CPU second, measured
         self.missed = 0
         self.lag_steps = self.max_lag_steps = 0.0
         self._last_missed = -math.inf
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
-        self._diag_mark = (now, self.march.sim_time, self.march.steps)
+        self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
         self.achieved = (0.0, 0.0)                  # real-time factor, steps per second
         self.sampler = Sampler(self.sample_rate, self.march.sim_time)
         self._publish_samples(self.march.current())       # instant 0: the initial state
@@ -219,7 +219,7 @@ class HarvesterNode(Node):
             self.values.update(changes)
             if "real_time_factor" in changes:
                 self.rtf = changes["real_time_factor"]
-                self.pacer.rebase(time.monotonic(), self.march.sim_time, self.rtf)
+                self._rebase(self.rtf)
             if "sample_rate" in changes:
                 self.sample_rate = changes["sample_rate"]
                 self.sampler.restart(self.sample_rate, self.march.sim_time)
@@ -230,11 +230,17 @@ class HarvesterNode(Node):
                     messages.sim_ns(self.march.sim_time))
             self.applied += 1
 
+    def _rebase(self, rate: float | None = None) -> None:
+        """The pacer and the achieved rates start again from now (optionally at a new rate)."""
+        now = time.monotonic()
+        self.pacer.rebase(now, self.march.sim_time, rate)
+        self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
+
     def _on_reset(self, request, response):
         self._apply_pending()
         self.march.reset()
         self.reported_fault = None
-        self.pacer.rebase(time.monotonic(), self.march.sim_time)
+        self._rebase()
         response.success = True
         response.message = f"reset to the initial condition at t = {self.march.sim_time:.6f} s"
         self._publish_diagnostics()
@@ -242,7 +248,7 @@ class HarvesterNode(Node):
 
     def _on_pause(self, request, response):
         if self.paused and not request.data:
-            self.pacer.rebase(time.monotonic(), self.march.sim_time)
+            self._rebase()
         self.paused = bool(request.data)
         response.success = True
         response.message = "paused" if self.paused else "running"
@@ -250,8 +256,7 @@ class HarvesterNode(Node):
 
     # -- the tick ----------------------------------------------------------------
     def _tick(self) -> None:
-        """Staged changes, the periodic reports, then the march in what is left of the
-        tick's budget (at least one piece)."""
+        """Staged changes, the periodic reports, then the march (TICK_BUDGET of it)."""
         now = time.monotonic()
         self._apply_pending()
         if now - self._last_lco >= LCO_PERIOD:
@@ -261,32 +266,34 @@ class HarvesterNode(Node):
             self._last_diag = now
             self._publish_diagnostics()
         if not (self.paused or self.march.fault):
-            self._march(now)
+            self._march()
         if self.march.fault and self.reported_fault != self.march.fault:
             self.reported_fault = self.march.fault
             self.get_logger().error(self.march.fault)
             self._publish_diagnostics()
 
-    def _march(self, now: float) -> None:
-        """March the steps owed at ``now`` (unpaced: as many as fit) in pieces, publishing
-        each piece's samples, until done or TICK_BUDGET wall seconds after ``now``. A paced
-        tick that ends still owing steps is a missed deadline."""
+    def _march(self) -> None:
+        """March the steps owed now (unpaced: as many as fit) in pieces, publishing each
+        piece's samples, until done or TICK_BUDGET wall seconds are spent. A paced tick
+        that ends still owing steps is a missed deadline."""
+        now = time.monotonic()
         step = self.march.step_seconds
         owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
             now, self.march.sim_time, step)
         marched = 0
         while owed > 0 and not self.march.fault:
             n = int(min(owed, max(1, self.capacity * PIECE)))
-            start = time.perf_counter()
+            start = time.thread_time()
             chunk = self.march.advance(n)
             self._publish_samples(chunk)
-            self._measure_capacity(n, time.perf_counter() - start)
+            self._measure_capacity(n, time.thread_time() - start)
             owed -= n
             marched += len(chunk)
             if time.monotonic() - now >= TICK_BUDGET:
                 break
         if marched:
             self._publish(self.clock_pub, messages.clock(self.march.sim_time), self.march.sim_time)
+            self._marched = (time.monotonic(), self.march.sim_time, self.march.steps)
         if not self.pacer.unpaced and not self.march.fault:
             if owed > 0:
                 self.missed += 1
@@ -295,7 +302,8 @@ class HarvesterNode(Node):
             self.max_lag_steps = max(self.max_lag_steps, self.lag_steps)
 
     def _measure_capacity(self, steps: int, seconds: float) -> None:
-        """Steps marched and published per wall second (a running mean over pieces)."""
+        """Steps marched and published per second of this thread's CPU time (a running
+        mean over pieces): being preempted on a busy machine does not shrink the pieces."""
         if seconds > 0:
             self.capacity = 0.7 * self.capacity + 0.3 * steps / seconds
 
@@ -340,11 +348,15 @@ class HarvesterNode(Node):
 
     def diagnostic_statuses(self) -> list:
         """march (timing, case), one per model (flutter margin), log."""
+        # achieved rates between the ends of two marches (not the moments of two reports,
+        # which jitter with the ticks)
         now, t, steps = time.monotonic(), self.march.sim_time, self.march.steps
-        wall0, t0, steps0 = self._diag_mark
-        if now - wall0 > 0.2:
-            self.achieved = ((t - t0) / (now - wall0), (steps - steps0) / (now - wall0))
-            self._diag_mark = (now, t, steps)
+        (wall0, t0, steps0), (wall1, t1, steps1) = self._diag_mark, self._marched
+        if wall1 - wall0 > 0.2:
+            self.achieved = ((t1 - t0) / (wall1 - wall0), (steps1 - steps0) / (wall1 - wall0))
+            self._diag_mark = self._marched
+        elif self.paused or self.march.fault:
+            self.achieved = (0.0, 0.0)
         fqn = self.get_fully_qualified_name()
         behind = not self.pacer.unpaced and now - self._last_missed < RECOVERY_PERIOD
         if self.march.fault:

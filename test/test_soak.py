@@ -1,0 +1,18 @@
+"""The node's soak, inside make test: a little over three minutes, two of them at the
+exact defaults of config/harvester_sim.yaml at real time (test/soak.py; its long version
+is ``make soak``)."""
+from __future__ import annotations
+
+import pytest
+
+import soak
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytest.importorskip("rclpy")
+
+
+def test_soak(ros_env, tmp_path):
+    report = soak.run(ros_env, soak.SHORT, tmp_path)
+    summary = soak.text(report)
+    print(summary)
+    assert soak.failures(report) == [], summary + "\n" + report["node_output_tail"]
