@@ -1,4 +1,4 @@
-"""Acceptance of the ``sim`` node (issue 5, node side of issue 6), with real DDS.
+"""Acceptance of the ``sim`` node and its run log, with real DDS.
 
 The node runs as a subprocess on the test's own domain (loopback only); a probe node in
 this process subscribes, changes parameters with rclpy's parameter client and calls the

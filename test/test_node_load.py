@@ -25,6 +25,14 @@ def march_status(diag):
     return (status, values(status)) if status is not None else (None, {})
 
 
+def at_level(diag, level):
+    """A predicate: the values of the newest march status if it is at ``level``."""
+    def check():
+        status, v = march_status(diag)
+        return status is not None and status.level == level and v
+    return check
+
+
 def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
     """real_time_factor 1000 cannot be kept up: every tick (one /clock each) is a missed
     deadline, the achieved factor is reported beside the requested one; back at 1 the
@@ -39,10 +47,7 @@ def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
     (result,) = probe.set(client, real_time_factor=1000.0)
     assert result.successful
 
-    def warned():
-        status, v = march_status(diag)
-        return status is not None and status.level == DiagnosticStatus.WARN and v
-    first = probe.spin_until(warned, 10, "the WARN")
+    first = probe.spin_until(at_level(diag, DiagnosticStatus.WARN), 10, "the WARN")
     probe.spin_for(3.0)
     status, last = march_status(diag)
     assert status.level == DiagnosticStatus.WARN and "cannot keep up" in status.message
@@ -58,11 +63,8 @@ def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
     (result,) = probe.set(client, real_time_factor=1.0)
     assert result.successful
 
-    def cleared():
-        status, v = march_status(diag)
-        return status is not None and status.level == DiagnosticStatus.OK and v
-    settled = probe.spin_until(cleared, 10, "the WARN to clear")
-    assert settled["real_time_factor"] == "1.0" and status.message != "running"
+    settled = probe.spin_until(at_level(diag, DiagnosticStatus.OK), 10, "the WARN to clear")
+    assert settled["real_time_factor"] == "1.0"
     probe.spin_for(3.0)
     status, v = march_status(diag)
     assert status.level == DiagnosticStatus.OK and status.message == "running"

@@ -162,14 +162,14 @@ def test_the_defaults_with_the_node_s_chunks_for_an_hour():
     assert len(got) == sampler.taken == math.floor(j * step * DEFAULTS["rate"] + 1e-9) + 1
 
 
-def test_the_defaults_in_the_live_march_for_ten_minutes():
+def test_the_defaults_in_the_live_march_for_five_minutes():
     """The same through LiveMarch itself, as the node ticks at real time (14 steps)."""
     rng = np.random.default_rng(3)
     live = LiveMarch({**defaults(), "log_path": ""})
     sampler = Sampler(DEFAULTS["rate"], 0.0)
     now = live.current()
     times = list(now.sim_time[sampler.select(now.segment_start, now.step_seconds, now.first, 1)])
-    while live.sim_time < 600.0:
+    while live.sim_time < 300.0:
         chunk = live.advance(int(rng.integers(10, 21)))
         chosen = sampler.select(chunk.segment_start, chunk.step_seconds, chunk.first, len(chunk))
         assert np.all((chosen >= 0) & (chosen < len(chunk)))

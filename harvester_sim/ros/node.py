@@ -105,12 +105,10 @@ class HarvesterNode(Node):
             raise ValueError(unknown_parameters(unknown))
         values = defaults()
         for spec in PARAMETERS:
-            if self.has_parameter(spec.name):
-                value = self.get_parameter(spec.name).value
+            if self.has_parameter(spec.name):        # overridden: declared by its value's type
+                (override,) = _integers_as_doubles([self.get_parameter(spec.name)])
                 self.undeclare_parameter(spec.name)
-                if type(spec.default) is float and type(value) is int:
-                    value = float(value)
-                values[spec.name] = value
+                values[spec.name] = override.value
             reason = check(spec.name, values[spec.name])
             if reason:
                 raise ValueError(reason)
