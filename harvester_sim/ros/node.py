@@ -33,6 +33,8 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from .. import __version__
+from ..logs.cdr import serialize
+from ..logs.writer import McapLogger, type_name
 from . import messages
 from .live import LiveMarch
 from .pacing import Pacer
@@ -41,7 +43,7 @@ from .sampling import Sampler
 
 TICK = 0.005                # wall seconds between ticks
 TICK_BUDGET = 0.005         # wall seconds of work per tick: a request waits at most ~2 ticks
-PIECE = TICK_BUDGET / 4     # wall seconds per march piece: the budget is overrun by one piece
+PIECE = TICK_BUDGET / 4     # wall seconds per piece when unpaced: the budget is overrun by one
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
@@ -82,6 +84,7 @@ class HarvesterNode(Node):
         self.missed = 0
         self.lag_steps = self.max_lag_steps = 0.0
         self._last_missed = -math.inf
+        self._first_tick = True
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
         self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
@@ -144,7 +147,6 @@ class HarvesterNode(Node):
     def _open_log(self, path: str):
         if not path:
             return None
-        from ..logs.writer import McapLogger, type_name
         config = {**self.values, "package_version": __version__,
                   "node": self.get_fully_qualified_name()}
         log = McapLogger(path, config)
@@ -159,9 +161,14 @@ class HarvesterNode(Node):
         return log
 
     def _publish(self, pub, msg, sim_time_s: float) -> None:
-        pub.publish(msg)
-        if self.log is not None:
-            self.log.write(pub.topic_name, msg, messages.sim_ns(sim_time_s))
+        """Publish ``msg`` and log it at ``sim_time_s``; serialized once when logged."""
+        if self.log is None:
+            pub.publish(msg)
+            return
+        data = serialize(msg)
+        pub.publish(data)
+        self.log.add_channel(pub.topic_name, type_name(type(msg)))   # known topics: no-op
+        self.log.write_serialized(pub.topic_name, data, messages.sim_ns(sim_time_s))
 
     # -- the last line of defence -------------------------------------------------
     def _guarded(self, where: str, callback, answer=None):
@@ -255,6 +262,9 @@ class HarvesterNode(Node):
     # -- the tick ----------------------------------------------------------------
     def _tick(self) -> None:
         """Staged changes, the periodic reports, then the march (TICK_BUDGET of it)."""
+        if self._first_tick:            # the wall clock starts now: set-up time is not owed
+            self._first_tick = False
+            self._rebase()
         now = time.monotonic()
         self._apply_pending()
         if now - self._last_lco >= LCO_PERIOD:
@@ -278,9 +288,12 @@ class HarvesterNode(Node):
         step = self.march.step_seconds
         owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
             now, self.march.sim_time, step)
+        # paced, what a tick owes fits one piece unless the tick is far behind; unpaced,
+        # smaller pieces let the wall clock be checked a few times per tick
+        piece = max(1, int(self.capacity * (PIECE if self.pacer.unpaced else TICK_BUDGET)))
         marched = 0
         while owed > 0 and not self.march.fault:
-            n = int(min(owed, max(1, self.capacity * PIECE)))
+            n = int(min(owed, piece))
             start = time.thread_time()
             chunk = self.march.advance(n)
             self._publish_samples(chunk)
