@@ -6,7 +6,8 @@ timer tick asks the pacer how many whole Heun steps the wall clock owes, marches
 within a fixed wall-time budget, then the clock and the periodic reports. Parameter
 callbacks validate and build a change (``LiveMarch.candidate``) and stage it; the tick
 applies staged changes before it steps. Everything runs in one executor thread, so a
-service or a change is always handled between two steps, at most one tick budget late.
+service or a change is always handled between two steps, about two tick budgets late at
+most.
 Every callback is guarded: an unexpected exception stops the march as a fault, is logged
 once with its traceback and reported on /diagnostics; the node stays up, ~/reset recovers.
 """
@@ -136,7 +137,8 @@ class HarvesterNode(Node):
         self.create_service(SetBool, "~/pause", self._guarded("~/pause", self._on_pause,
                                                               _failed_response),
                             qos_profile=SERVICE_QOS)
-        self.add_pre_set_parameters_callback(_integers_as_doubles)
+        self.add_pre_set_parameters_callback(self._guarded(
+            "the parameter callback", _integers_as_doubles, lambda params, message: params))
         self.add_on_set_parameters_callback(self._guarded(
             "the parameter callback", self._on_set_parameters,
             lambda params, message: SetParametersResult(successful=False, reason=message)))
