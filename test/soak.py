@@ -123,6 +123,7 @@ def run(env: dict, durations: dict, workdir: Path, progress=print) -> dict:
             nonlocal next_rss
             start = time.monotonic()
             marks = (len(state.stamps), len(voltage.received))
+            loads = [os.getloadavg()[0]]
             next_change = start + CHANGE_PERIOD
             last_report = start
             while time.monotonic() < start + seconds:
@@ -130,6 +131,7 @@ def run(env: dict, durations: dict, workdir: Path, progress=print) -> dict:
                 now = time.monotonic()
                 if now >= next_rss:
                     report["rss_kib"].append((round(now - t0, 1), rss_kib(pid)))
+                    loads.append(os.getloadavg()[0])
                     next_rss += RSS_PERIOD
                 if changes and now >= next_change:
                     change = next(schedule)
@@ -148,6 +150,7 @@ def run(env: dict, durations: dict, workdir: Path, progress=print) -> dict:
             status = latest_status(diag, "harvester_sim: march")
             report["phases"][name] = {
                 "wall_seconds": round(time.monotonic() - start, 1),
+                "load_average_1min": (round(min(loads), 2), round(max(loads), 2)),
                 "state": (marks[0], len(state.stamps)),
                 "voltage": (marks[1], len(voltage.received)),
                 "alive": node.proc.poll() is None,
@@ -295,7 +298,8 @@ def text(report: dict) -> str:
             f"largest gap {p['largest_gap_s']} s; missed deadlines {m.get('missed_deadlines')}, "
             f"achieved real-time factor {float(m.get('achieved_real_time_factor', 'nan')):.3g}, "
             f"max lag {float(m.get('max_lag_steps', 'nan')):.2f} steps, "
-            f"status '{p['message']}'")
+            f"status '{p['message']}'; machine load {p['load_average_1min'][0]:.1f}"
+            f"-{p['load_average_1min'][1]:.1f}")
     rss = report["rss"]
     lines.append(f"resident memory: start {rss['start_kib']} KiB, after 1 min "
                  f"{rss['first_minute_kib']} KiB, max after {rss['max_after_first_minute_kib']} KiB "

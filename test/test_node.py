@@ -119,6 +119,8 @@ def test_real_time_for_ten_seconds(start, probe):
     status = latest_status(diag, "harvester_sim: march")
     v = values(status)
     step = float(v["step_seconds"])
+    print(f"{k.size} samples in {window:g} s, drift {drift * 1e3:.3f} ms, node's largest lag "
+          f"{float(v['max_lag_steps']):.3f} steps")
     assert abs(drift) <= step + 1e-3, (drift, step)    # 1 ms: transport and tick jitter
     # the node's own account: at every tick within one step of wall time x rate
     assert float(v["max_lag_steps"]) < 1.0

@@ -53,6 +53,8 @@ def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
     assert status.level == DiagnosticStatus.WARN and "cannot keep up" in status.message
     assert last["real_time_factor"] == "1000.0"
     achieved = float(last["achieved_real_time_factor"])
+    print(f"real_time_factor 1000: achieved {achieved:.3g}, "
+          f"{float(last['steps_per_second']):.0f} steps/s")
     assert 1.0 < achieved < 1000.0
     assert f"real_time_factor {achieved:.3g} of 1000" in status.message, status.message
     assert float(last["lag_steps"]) > 1000.0

@@ -38,7 +38,7 @@ from ..logs.cdr import serialize
 from ..logs.writer import McapLogger, type_name
 from . import messages
 from .live import LiveMarch
-from .pacing import Pacer
+from .pacing import Pacer, PieceCost
 from .parameters import PARAMETERS, check, defaults, descriptor
 from .sampling import Sampler
 
@@ -81,7 +81,7 @@ class HarvesterNode(Node):
         self.march.advance(0)           # loads the compiled kernel before the clock starts
         now = time.monotonic()
         self.pacer = Pacer(self.rtf, now, self.march.sim_time)
-        self.capacity = 20000.0                     # steps (published) per CPU second, measured
+        self.cost = PieceCost()                     # of a march piece, published, in CPU time
         self.missed = 0
         self.lag_steps = self.max_lag_steps = 0.0
         self._last_missed = -math.inf
@@ -292,14 +292,15 @@ class HarvesterNode(Node):
             now, self.march.sim_time, step)
         # paced, what a tick owes fits one piece unless the tick is far behind; unpaced,
         # smaller pieces let the wall clock be checked a few times per tick
-        piece = max(1, int(self.capacity * (PIECE if self.pacer.unpaced else TICK_BUDGET)))
+        piece = self.cost.steps_within(PIECE if self.pacer.unpaced else TICK_BUDGET)
         marched = 0
         while owed > 0 and not self.march.fault:
             n = int(min(owed, piece))
             start = time.thread_time()
             chunk = self.march.advance(n)
             self._publish_samples(chunk)
-            self._measure_capacity(n, time.thread_time() - start)
+            # CPU time: being preempted on a busy machine does not shrink the pieces
+            self.cost.update(n, time.thread_time() - start)
             owed -= n
             marched += len(chunk)
             if time.monotonic() - now >= TICK_BUDGET:
@@ -313,12 +314,6 @@ class HarvesterNode(Node):
                 self._last_missed = now
             self.lag_steps = (self.pacer.target(now) - self.march.sim_time) / step
             self.max_lag_steps = max(self.max_lag_steps, self.lag_steps)
-
-    def _measure_capacity(self, steps: int, seconds: float) -> None:
-        """Steps marched and published per second of this thread's CPU time (a running
-        mean over pieces): being preempted on a busy machine does not shrink the pieces."""
-        if seconds > 0:
-            self.capacity = 0.7 * self.capacity + 0.3 * steps / seconds
 
     def _publish_samples(self, chunk) -> None:
         """Publish the first step at or after each sample instant (``Sampler``), once."""

@@ -1,10 +1,11 @@
-"""Wall clock to owed simulated time, without drift.
+"""Wall clock to owed simulated time, without drift; what a piece of the march costs.
 
 The target is computed from an anchor, never accumulated tick by tick:
 sim_target(now) = sim_anchor + rate (now - wall_anchor). The node marches the whole
 number of steps that brings its simulated time to within one step of the target, so
 after N wall seconds the simulated time is N x rate within one step, however the ticks
-jitter. The anchor moves only when the rate changes or the march pauses.
+jitter. The anchor moves only when the rate changes or the march pauses. ``PieceCost``
+sizes the pieces a tick marches in, so that a tick's work stays within its budget.
 """
 from __future__ import annotations
 
@@ -40,3 +41,34 @@ class Pacer:
             raise ValueError("an unpaced march owes no fixed number of steps")
         # the tiny slack keeps a step that lands exactly on the target from slipping a tick
         return max(0, math.floor((self.target(wall_now) - sim_now) / step_seconds + 1e-9))
+
+
+class PieceCost:
+    """What a piece of n march steps costs (CPU seconds, publishing included), learnt online
+    as a fixed overhead plus a cost per step.
+
+    A running mean of steps per second would be ruled by the overhead at real time (a few
+    steps a tick) and undersize the piece that catches up after a delay. So the overhead
+    is tracked as a slowly rising minimum of the measured costs (a piece of a few steps costs
+    little more than it), and the cost per step as a running mean of what a piece costs
+    beyond it, per step.
+    """
+
+    RISE = 1.001        # per piece: the overhead estimate recovers from a lucky minimum
+    WEIGHT = 0.05       # of the newest piece in the mean cost per step
+
+    def __init__(self, overhead: float = 1e-4, per_step: float = 5e-5):
+        self.overhead = float(overhead)
+        self.per_step = float(per_step)
+
+    def update(self, steps: int, seconds: float) -> None:
+        """Account for a piece of ``steps`` steps that took ``seconds``."""
+        if steps <= 0 or not seconds >= 0:
+            return
+        self.overhead = min(self.overhead * self.RISE, seconds)
+        beyond = max(seconds - self.overhead, 0.0) / steps
+        self.per_step = max((1 - self.WEIGHT) * self.per_step + self.WEIGHT * beyond, 1e-9)
+
+    def steps_within(self, seconds: float) -> int:
+        """The most steps a piece can have to cost about ``seconds`` (at least 1)."""
+        return max(1, int((seconds - self.overhead) / self.per_step))
