@@ -44,31 +44,33 @@ class Pacer:
 
 
 class PieceCost:
-    """What a piece of n march steps costs (CPU seconds, publishing included), learnt online
-    as a fixed overhead plus a cost per step.
+    """What a step of the march costs (CPU seconds, publishing included), learnt from the
+    pieces marched: the ratio of the costs to the steps, each sum decaying by DECAY per
+    piece, so that the last few dozen pieces count.
 
-    A running mean of steps per second would be ruled by the overhead at real time (a few
-    steps a tick) and undersize the piece that catches up after a delay. So the overhead
-    is tracked as a slowly rising minimum of the measured costs (a piece of a few steps costs
-    little more than it), and the cost per step as a running mean of what a piece costs
-    beyond it, per step.
+    The ratio of sums, not a mean of per-piece rates: a piece that publishes no sample is
+    cheap, the next one dear, and the mean of their rates overstates what a long piece
+    achieves. The per-piece overhead is counted as if it were per step, so the estimate
+    is on the safe side: a piece sized for ``seconds`` costs at most ``seconds`` plus one
+    overhead; at real time (a few steps a piece) it is smaller than it could be.
     """
 
-    RISE = 1.001        # per piece: the overhead estimate recovers from a lucky minimum
-    WEIGHT = 0.05       # of the newest piece in the mean cost per step
+    DECAY = 0.98
 
-    def __init__(self, overhead: float = 1e-4, per_step: float = 5e-5):
-        self.overhead = float(overhead)
-        self.per_step = float(per_step)
+    def __init__(self, per_step: float = 5e-5):
+        self._seconds, self._steps = float(per_step), 1.0
+
+    @property
+    def per_step(self) -> float:
+        return self._seconds / self._steps
 
     def update(self, steps: int, seconds: float) -> None:
         """Account for a piece of ``steps`` steps that took ``seconds``."""
         if steps <= 0 or not seconds >= 0:
             return
-        self.overhead = min(self.overhead * self.RISE, seconds)
-        beyond = max(seconds - self.overhead, 0.0) / steps
-        self.per_step = max((1 - self.WEIGHT) * self.per_step + self.WEIGHT * beyond, 1e-9)
+        self._seconds = self.DECAY * self._seconds + seconds
+        self._steps = self.DECAY * self._steps + steps
 
     def steps_within(self, seconds: float) -> int:
         """The most steps a piece can have to cost about ``seconds`` (at least 1)."""
-        return max(1, int((seconds - self.overhead) / self.per_step))
+        return max(1, int(seconds / self.per_step))
