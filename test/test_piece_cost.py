@@ -62,6 +62,16 @@ def test_the_estimate_follows_a_change_of_cost():
     assert cost.steps_within(BUDGET) == pytest.approx(BUDGET / (2e-5 + 1e-4 / 2000), rel=0.03)
 
 
+def test_one_slow_piece_does_not_shrink_the_next_ones():
+    cost, _ = learn(9e-5, 3e-7, [7] * 500, sample_cost=1.5e-4, samples_every=28)
+    before = cost.steps_within(BUDGET)
+    cost.update(7, 0.05)                          # e.g. a garbage collection: 50 ms
+    assert cost.steps_within(BUDGET) > 0.9 * before
+    fresh = PieceCost()
+    fresh.update(7, 2e-3)                         # the first piece of a run, cold
+    assert fresh.steps_within(BUDGET) > 0.7 * PieceCost().steps_within(BUDGET)
+
+
 def test_nothing_learnt_from_empty_or_bad_pieces():
     cost = PieceCost()
     before = cost.per_step

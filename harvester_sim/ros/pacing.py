@@ -52,13 +52,18 @@ class PieceCost:
     cheap, the next one dear, and the mean of their rates overstates what a long piece
     achieves. The per-piece overhead is counted as if it were per step, so the estimate
     is on the safe side: a piece sized for ``seconds`` costs at most ``seconds`` plus one
-    overhead; at real time (a few steps a piece) it is smaller than it could be.
+    overhead; at real time (a few steps a piece) it is smaller than it could be. A piece
+    counts at most OUTLIER times its expected cost, so that one slow piece (a first call,
+    a garbage collection) does not shrink the next ones; a lasting change of cost is
+    followed within a few dozen pieces.
     """
 
     DECAY = 0.98
+    OUTLIER = 4.0
+    PRIOR_STEPS = 100.0         # the initial guess counts as this many steps
 
     def __init__(self, per_step: float = 5e-5):
-        self._seconds, self._steps = float(per_step), 1.0
+        self._seconds, self._steps = float(per_step) * self.PRIOR_STEPS, self.PRIOR_STEPS
 
     @property
     def per_step(self) -> float:
@@ -68,6 +73,7 @@ class PieceCost:
         """Account for a piece of ``steps`` steps that took ``seconds``."""
         if steps <= 0 or not seconds >= 0:
             return
+        seconds = min(seconds, self.OUTLIER * self.per_step * steps)
         self._seconds = self.DECAY * self._seconds + seconds
         self._steps = self.DECAY * self._steps + steps
 
