@@ -43,8 +43,10 @@ from .parameters import PARAMETERS, check, defaults, descriptor
 from .sampling import Sampler
 
 TICK = 0.005                # wall seconds between ticks
-TICK_BUDGET = 0.005         # wall seconds of work per tick: a request waits at most ~2 ticks
-PIECE = TICK_BUDGET / 4     # wall seconds per piece when unpaced: the budget is overrun by one
+TICK_BUDGET = 0.005         # seconds of work per tick (wall; CPU when paced): a request
+                            # waits about two ticks
+TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops, preempted or not
+PIECE = TICK_BUDGET / 4     # seconds per piece when unpaced: the budget is overrun by one
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
@@ -284,9 +286,12 @@ class HarvesterNode(Node):
 
     def _march(self) -> None:
         """March the steps owed now (unpaced: as many as fit) in pieces, publishing each
-        piece's samples, until done or TICK_BUDGET wall seconds are spent. A paced tick
-        that ends still owing steps is a missed deadline."""
-        now = time.monotonic()
+        piece's samples, until done or TICK_BUDGET seconds are spent: wall seconds when
+        unpaced; when paced, seconds of this thread's CPU time (or TICK_WALL_LIMIT wall
+        seconds), so that being preempted on a busy machine does not make a tick give up
+        steps it could still catch up. A paced tick that ends still owing steps is a
+        missed deadline."""
+        now, work = time.monotonic(), time.thread_time()
         step = self.march.step_seconds
         owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
             now, self.march.sim_time, step)
@@ -299,11 +304,12 @@ class HarvesterNode(Node):
             start = time.thread_time()
             chunk = self.march.advance(n)
             self._publish_samples(chunk)
-            # CPU time: being preempted on a busy machine does not shrink the pieces
             self.cost.update(n, time.thread_time() - start)
             owed -= n
             marched += len(chunk)
-            if time.monotonic() - now >= TICK_BUDGET:
+            wall = time.monotonic() - now
+            spent = wall if self.pacer.unpaced else time.thread_time() - work
+            if spent >= TICK_BUDGET or wall >= TICK_WALL_LIMIT:
                 break
         if marched:
             self._publish(self.clock_pub, messages.clock(self.march.sim_time), self.march.sim_time)
