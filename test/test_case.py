@@ -25,16 +25,6 @@ def test_nfom_and_nrom_record_their_case():
     assert nfom(7.0, harvester=BASELINE).case.power_factor is None
 
 
-def test_info_is_a_read_only_view_of_the_case():
-    system = nfom(7.0)
-    assert dict(system.info) == system.case.as_dict()
-    with pytest.raises(TypeError):
-        system.info["mounting"] = "pitch"
-    bare = PolynomialSystem(a=[[0.0, 1.0], [-1.0, 0.0]], g=[[0.0], [1.0]], p=[[0.0, 1.0]],
-                            coeffs=[[-1.0, 0.0]])
-    assert bare.case is None and dict(bare.info) == {}
-
-
 @pytest.mark.parametrize("kwargs, word", [
     ({"model": "both"}, "model"), ({"mounting": "wing"}, "mounting"), ({"chi": -1.0}, "chi"),
     ({"r": 0.0}, "r"), ({"u_star": float("nan")}, "u_star"), ({"treatment": "taylor"}, "treatment"),

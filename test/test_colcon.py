@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -136,12 +137,13 @@ def test_the_installed_sim_runs_and_logs_with_only_the_declared_dependencies(
                             stderr=subprocess.STDOUT, text=True)
     lines = []
     try:
-        deadline = time.monotonic() + 60
-        while not any("marching" in line for line in lines):
+        # the first status line ("tau N, U* ...", 10 s in) shows the march under way,
+        # however slowly this machine runs it
+        deadline = time.monotonic() + 90
+        while not any(re.search(r"tau \d+, U\*", line) for line in lines):
             line = proc.stdout.readline()
             assert line and time.monotonic() < deadline, "".join(lines)
             lines.append(line)
-        time.sleep(2.0)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(30) == 0, "".join(lines) + proc.stdout.read()
     finally:

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from view_harness import harvester, probe  # noqa: F401 (fixtures)
+from ros_harness import probe, start  # noqa: F401 (fixtures)
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -119,7 +119,7 @@ def test_models_are_set_side_by_side():
 
 # -- the node ------------------------------------------------------------------------------
 @pytest.mark.ros
-def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(harvester, probe, tmp_path):
+def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(start, probe, tmp_path):
     """Paused at the initial condition (alpha = 1e-3 rad, all else 0; for the NROM its
     reconstruction V W^T x0): the markers draw exactly that state; they arrive at
     marker_rate per wall second."""
@@ -130,14 +130,14 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(harveste
     start_states = {name: s.reconstruct(initial_state(s)) for name, s in systems.items()}
 
     log = tmp_path / "markers.mcap"
-    harvester({"model": "both", "start_paused": True, "marker_rate": 20.0, "frame_id": "wing",
+    start({"model": "both", "start_paused": True, "marker_rate": 20.0, "frame_id": "wing",
           "log_path": str(log)})
     got = {t: probe.record(MarkerArray, t) for t in ("/nfom/markers", "/nrom/markers")}
     probe.spin_until(lambda: all(len(v) >= 3 for v in got.values()), 15.0, "markers")
-    start = {t: len(v) for t, v in got.items()}
+    before = {t: len(v) for t, v in got.items()}
     probe.spin_for(3.0)
     for topic, messages in got.items():
-        rate = (len(messages) - start[topic]) / 3.0
+        rate = (len(messages) - before[topic]) / 3.0
         assert 10.0 <= rate <= 25.0, (topic, rate)      # 20 Hz (less on a loaded machine)
         model = topic.split("/")[1]
         offset = mk.model_offsets(["nfom", "nrom"])[model]
@@ -153,8 +153,8 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(harveste
 
 
 @pytest.mark.ros
-def test_marker_rate_is_wall_time_whatever_the_real_time_factor(harvester, probe):
-    harvester({"model": "nfom", "real_time_factor": 0.0, "sample_rate": 5.0, "log_path": "",
+def test_marker_rate_is_wall_time_whatever_the_real_time_factor(start, probe):
+    start({"model": "nfom", "real_time_factor": 0.0, "sample_rate": 5.0, "log_path": "",
           "marker_rate": 10.0})
     got = probe.record(MarkerArray, "/markers")
     probe.spin_until(lambda: len(got) >= 2, 15.0, "markers")
@@ -170,18 +170,18 @@ def test_marker_rate_is_wall_time_whatever_the_real_time_factor(harvester, probe
 
 
 @pytest.mark.ros
-def test_marker_rate_zero_publishes_no_markers(harvester, probe):
-    harvester({"model": "nfom", "marker_rate": 0.0, "log_path": ""})
+def test_marker_rate_zero_publishes_no_markers(start, probe):
+    start({"model": "nfom", "marker_rate": 0.0, "log_path": ""})
     probe.spin_for(2.0)
     topics = dict(probe.node.get_topic_names_and_types())
     assert "/voltage" in topics and "/markers" not in topics
 
 
 @pytest.mark.ros
-def test_the_log_holds_the_markers(harvester, tmp_path):
+def test_the_log_holds_the_markers(start, tmp_path):
     from harvester_sim.logs.reader import read_log
     path = tmp_path / "run.mcap"
-    proc = harvester({"model": "both", "marker_rate": 30.0, "log_path": str(path)})
+    proc = start({"model": "both", "marker_rate": 30.0, "log_path": str(path)})
     time.sleep(2.5)
     assert proc.stop() == 0
     log = read_log(path)

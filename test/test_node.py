@@ -1,4 +1,4 @@
-"""Acceptance of the ``sim`` node (issue 5, node side of issue 6), with real DDS.
+"""Acceptance of the ``sim`` node and its run log, with real DDS.
 
 The node runs as a subprocess on the test's own domain (loopback only); a probe node in
 this process subscribes, changes parameters with rclpy's parameter client and calls the
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ros_harness import NodeProcess, Probe, latest_status, values
+from ros_harness import NodeProcess, latest_status, probe, start, values  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -27,6 +27,8 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from harvester_sim.model.system import V  # noqa: E402
 
 FAST = {"real_time_factor": 0.0, "sample_rate": 70.0, "log_path": ""}
 """As fast as possible; 70 samples per simulated second = one every 20 steps at U* = 7
@@ -50,28 +52,6 @@ def offline_v(model: str, u_star: float, mounting: str = "plunge") -> float:
     return result.v
 
 
-@pytest.fixture
-def start(ros_env, tmp_path):
-    """start(params) -> running NodeProcess; every node is stopped at teardown."""
-    procs = []
-
-    def _start(params, **kw):
-        proc = NodeProcess(ros_env, params, tmp_path, **kw)
-        procs.append(proc)
-        proc.wait_started()
-        return proc
-    yield _start
-    for proc in procs:
-        proc.stop(timeout=10.0)
-
-
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
-
-
 def settled_after(lco: list, tau_min: float, **case):
     """The newest lco estimate that is settled, past tau_min and of the given case."""
     if not lco:
@@ -82,25 +62,28 @@ def settled_after(lco: list, tau_min: float, **case):
     return v if ok else None
 
 
-def received_amplitude(probe, samples: list, count: int = 300) -> float:
-    """max |v| over the next ``count`` voltage messages (whole cycles at 70 Hz)."""
-    n0 = len(samples)
-    probe.spin_until(lambda: len(samples) >= n0 + count, 30, "voltage samples")
-    return max(abs(m.data) for _, m in samples[n0:])
+def received_amplitude(probe, states: list, tau_min: float, count: int = 300) -> float:
+    """max |v| over ``count`` received state samples at tau >= tau_min (whole cycles at
+    70 Hz). Chosen by their simulated time, not by when they arrive: a subscriber may be
+    far behind the node, and topics are not received in step with each other."""
+    def after():
+        return [m for _, m in states if m.effort[0] >= tau_min]
+    samples = probe.spin_until(lambda: len(after()) >= count and after(), 30, "state samples")
+    return max(abs(m.position[V]) for m in samples)
 
 
 @pytest.mark.parametrize("model", ["nfom", "nrom", "both"])
 def test_fast_run_settles_on_the_offline_limit_cycle(start, probe, model):
     names = ["nfom", "nrom"] if model == "both" else [model]
     prefix = {n: (f"/{n}" if model == "both" else "") for n in names}
-    volts = {n: probe.record(Float64, f"{prefix[n]}/voltage") for n in names}
+    states = {n: probe.record(JointState, f"{prefix[n]}/state") for n in names}
     lcos = {n: probe.record(DiagnosticStatus, f"{prefix[n]}/lco") for n in names}
     start({**FAST, "model": model})
     for name in names:
         est = probe.spin_until(lambda: settled_after(lcos[name], SETTLE_TAU), 60,
                                f"a settled {name} cycle")
         expected = offline_v(name, 7.0)
-        amplitude = received_amplitude(probe, volts[name])
+        amplitude = received_amplitude(probe, states[name], float(est["tau"]))
         assert amplitude == pytest.approx(expected, rel=5e-3), (name, amplitude, expected)
         assert float(est["v"]) == pytest.approx(expected, rel=5e-3)
     if model == "both":  # the two models really are different systems, in lockstep
@@ -108,20 +91,25 @@ def test_fast_run_settles_on_the_offline_limit_cycle(start, probe, model):
 
 
 def test_real_time_for_ten_seconds(start, probe):
-    volts = probe.record(Float64, "/voltage")
+    states = probe.record(JointState, "/state")
     clock = probe.record(Clock, "/clock")
     diag = probe.record(DiagnosticArray, "/diagnostics")
     start({"real_time_factor": 1.0, "sample_rate": 50.0, "log_path": ""})
     probe.spin_until(lambda: len(clock) > 10, 20, "/clock")
     probe.spin_for(1.0)
-    first = len(volts)
+    first = len(states)
     clock_first = len(clock)
     window = 10.0
-    t_start = time.monotonic()
     probe.spin_for(window)
-    got = sum(1 for t, _ in volts[first:] if t - t_start <= window)
-    rate = got / window
-    assert rate == pytest.approx(50.0, rel=0.02), rate
+    # every sample due in the window arrived: one per instant k / 50, each at the first
+    # step at or after its instant (the real-time rate is the drift check below)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for _, m in states[first:]])
+    k = np.floor(stamps * 50.0 + 1e-6)
+    late = stamps - k / 50.0                     # stamps are rounded to the nanosecond
+    assert np.all(np.diff(k) == 1), np.unique(np.diff(k))
+    assert np.all((late > -1e-9) & (late < 0.05 / (7.0 * 10.0))), late
+    assert k.size >= 0.9 * 50.0 * window, k.size
     # simulated time against the probe's wall clock, on the messages with the least
     # transport delay at each end of the window
     ticks = [(t, m.clock.sec + 1e-9 * m.clock.nanosec) for t, m in clock[clock_first:]]
@@ -131,6 +119,8 @@ def test_real_time_for_ten_seconds(start, probe):
     status = latest_status(diag, "harvester_sim: march")
     v = values(status)
     step = float(v["step_seconds"])
+    print(f"{k.size} samples in {window:g} s, drift {drift * 1e3:.3f} ms, node's largest lag "
+          f"{float(v['max_lag_steps']):.3f} steps")
     assert abs(drift) <= step + 1e-3, (drift, step)    # 1 ms: transport and tick jitter
     # the node's own account: at every tick within one step of wall time x rate
     assert float(v["max_lag_steps"]) < 1.0
@@ -139,19 +129,23 @@ def test_real_time_for_ten_seconds(start, probe):
 
 
 def test_parameter_changes_from_another_process(start, probe):
-    volts = probe.record(Float64, "/voltage")
+    states = probe.record(JointState, "/state")
     lco = probe.record(DiagnosticStatus, "/lco")
     diag = probe.record(DiagnosticArray, "/diagnostics")
     start(FAST)
     client = probe.parameters()
-    est = probe.spin_until(lambda: settled_after(lco, SETTLE_TAU), 60, "a settled cycle at 7")
+    probe.spin_until(lambda: settled_after(lco, SETTLE_TAU), 60, "a settled cycle at 7")
 
     (result,) = probe.set(client, u_star=7.5)
     assert result.successful, result.reason
-    tau_change = float(est["tau"])
-    probe.spin_until(lambda: settled_after(lco, tau_change + 2 * SETTLE_TAU, u_star=7.5), 60,
-                     "a settled cycle at 7.5")
-    amplitude = received_amplitude(probe, volts)
+    # the change applied at or before the first estimate that reports it
+    first = probe.spin_until(lambda: next((values(m) for _, m in lco
+                                           if values(m)["u_star"] == "7.5"), None), 10,
+                             "the change applied")
+    tau_change = float(first["tau"])
+    est = probe.spin_until(lambda: settled_after(lco, tau_change + 2 * SETTLE_TAU, u_star=7.5),
+                           60, "a settled cycle at 7.5")
+    amplitude = received_amplitude(probe, states, float(est["tau"]))
     assert amplitude == pytest.approx(offline_v("nfom", 7.5), rel=5e-3)
     assert amplitude > 1.2 * offline_v("nfom", 7.0)       # it really moved
 
@@ -302,7 +296,7 @@ def test_clean_shutdown_finishes_the_log(start, probe, tmp_path, sig):
                 assert msg.clock.sec * 10**9 + msg.clock.nanosec == timestamp
                 last_clock = max(last_clock, timestamp)
     assert decoded == counts
-    assert counts["/voltage"] == math.floor(last_clock * 1e-9 * FAST["sample_rate"] + 1e-6)
+    assert counts["/voltage"] == math.floor(last_clock * 1e-9 * FAST["sample_rate"] + 1e-6) + 1
 
 
 def test_a_namespace_moves_the_whole_harvester(start, probe):
@@ -329,7 +323,7 @@ def test_bad_configuration_is_a_clear_error(ros_env, tmp_path):
         assert text in proc.output and "Traceback" not in proc.output
     # the CLI route is the same entry point
     out = subprocess.run([str(Path(sys.prefix) / "bin" / "harvester-sim"), "node", "--ros-args",
-                          "-p", "u_star:=7"], env=ros_env, cwd=tmp_path, capture_output=True,
+                          "-p", "u_star:=fast"], env=ros_env, cwd=tmp_path, capture_output=True,
                          text=True, timeout=60)
     assert out.returncode == 2 and "double" in out.stderr and "Traceback" not in out.stderr
     # malformed --ros-args (an empty value needs quoting, -p "log_path:=''"): rcl's reason

@@ -15,8 +15,8 @@ import time
 
 import pytest
 
-from ros_harness import latest_status, values
-from view_harness import Client, ViewProcess, harvester, probe, view  # noqa: F401 (fixtures)
+from ros_harness import latest_status, probe, start, values  # noqa: F401 (fixtures)
+from view_harness import Client, ViewProcess, view  # noqa: F401 (fixture)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -50,8 +50,8 @@ async def advertised(url: str, topics: set[str], timeout: float = 30.0) -> Clien
     return client
 
 
-def test_every_topic_is_advertised_with_the_log_schemas(harvester, view):
-    harvester({"model": "both", "log_path": ""})
+def test_every_topic_is_advertised_with_the_log_schemas(start, view):
+    start({"model": "both", "log_path": ""})
     v = view()
 
     async def run():
@@ -96,12 +96,12 @@ def test_namespace_picks_one_of_several_harvesters(ros_env, tmp_path, view):
     assert "for /wing1/harvester_sim" in v.output
 
 
-def test_the_websocket_carries_the_nodes_cdr_bytes(harvester, view, probe):
+def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, probe):
     """Over the interval both receive, the client's payloads are the bytes a raw DDS
     subscriber gets (the wire bytes: even the alignment padding is as the node's
     serializer left it, so nothing was decoded and re-encoded), and deserialise (rclpy)
     to the values the node published."""
-    harvester({"model": "nfom", "log_path": ""})
+    start({"model": "nfom", "log_path": ""})
     v = view()
     topics = {"/voltage": "std_msgs/msg/Float64", "/joint_states": "sensor_msgs/msg/JointState",
               "/markers": "visualization_msgs/msg/MarkerArray", "/clock": "rosgraph_msgs/msg/Clock"}
@@ -148,8 +148,8 @@ def test_the_websocket_carries_the_nodes_cdr_bytes(harvester, view, probe):
     assert max(abs(v) for v in voltages) > 0 and len(set(voltages)) == len(voltages)
 
 
-def test_parameters_are_read_and_set_through_the_websocket(harvester, view, probe):
-    harvester({"model": "nfom", "log_path": ""})
+def test_parameters_are_read_and_set_through_the_websocket(start, view, probe):
+    start({"model": "nfom", "log_path": ""})
     v = view()
 
     async def run():
@@ -221,8 +221,8 @@ def test_the_server_binds_only_the_address_given(view, ros_env, tmp_path):
         assert len(lines) == 1 and word in lines[0], other.output
 
 
-def test_it_survives_an_abrupt_disconnect_and_garbage(harvester, view):
-    harvester({"model": "nfom", "log_path": ""})
+def test_it_survives_an_abrupt_disconnect_and_garbage(start, view):
+    start({"model": "nfom", "log_path": ""})
     v = view()
     host, port = v.url[len("ws://"):].rsplit(":", 1)
 
@@ -268,13 +268,13 @@ def _decoded(payloads, cls) -> list[str]:
     return [repr(deserialize_message(p, cls)) for p in payloads]
 
 
-def soak(harvester, view, tmp_path, seconds: float) -> dict:
+def soak(start, view, tmp_path, seconds: float) -> dict:
     """A real-time ``both`` run with the client subscribed to everything for ``seconds``:
     per topic, messages the node logged over the client's interval and what it received."""
     from harvester_sim.logs.reader import read_log
 
     path = tmp_path / "soak.mcap"
-    node = harvester({"model": "both", "log_path": str(path)})
+    node = start({"model": "both", "log_path": str(path)})
     v = view()
 
     async def run():
@@ -311,9 +311,9 @@ def soak(harvester, view, tmp_path, seconds: float) -> dict:
 
 
 @pytest.mark.slow
-def test_soak_the_stream_keeps_up_and_the_node_keeps_its_deadlines(harvester, view, tmp_path):
+def test_soak_the_stream_keeps_up_and_the_node_keeps_its_deadlines(start, view, tmp_path):
     """The acceptance run (HARVESTER_SIM_SOAK_SECONDS=60 for the full minute)."""
-    result = soak(harvester, view, tmp_path, SOAK_SECONDS)
+    result = soak(start, view, tmp_path, SOAK_SECONDS)
     march = result.pop("march")
     load = os.getloadavg()
     print(f"soak {SOAK_SECONDS:g} s, load {load[0]:.2f}: missed_deadlines "

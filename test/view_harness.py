@@ -1,5 +1,5 @@
-"""Harness of the markers and view tests: node and probe fixtures, the ``view`` process,
-and a Foxglove WebSocket client (the ``websockets`` package, asyncio).
+"""Harness of the view tests: the ``view`` process and a Foxglove WebSocket client (the
+``websockets`` package, asyncio).
 
 The client speaks the foxglove.websocket.v1 protocol (JSON control messages, binary
 message data: opcode 1, subscription id uint32, log time uint64, payload). It offers the
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import NodeProcess, Probe
+from ros_harness import NodeProcess
 
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 MESSAGE_DATA = 0x01
@@ -53,21 +53,6 @@ class ViewProcess(NodeProcess):
 
 
 @pytest.fixture
-def harvester(ros_env, tmp_path):
-    """harvester(params) -> running node; every node is stopped at teardown."""
-    procs = []
-
-    def start(params):
-        proc = NodeProcess(ros_env, params, tmp_path)
-        procs.append(proc)
-        proc.wait_started()
-        return proc
-    yield start
-    for proc in procs:
-        proc.stop(timeout=10.0)
-
-
-@pytest.fixture
 def view(ros_env, tmp_path):
     """view(*args) -> a listening ``harvester-sim view``; stopped at teardown."""
     procs = []
@@ -80,13 +65,6 @@ def view(ros_env, tmp_path):
     yield start
     for proc in procs:
         proc.stop()
-
-
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
 
 
 class Client:

@@ -17,7 +17,6 @@ and r that turn v into power, U* for time in seconds) it reads from the typed
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from types import MappingProxyType
 
 import numpy as np
 
@@ -152,11 +151,6 @@ class PolynomialSystem:
             object.__setattr__(self, "projector", proj)
         if self.case is not None and not isinstance(self.case, Case):
             raise ValueError(f"case must be a Case, got {type(self.case).__name__}")
-
-    @property
-    def info(self):
-        """The case as a read-only mapping (:meth:`Case.as_dict`; empty without a case)."""
-        return MappingProxyType({} if self.case is None else self.case.as_dict())
 
     @property
     def n(self) -> int:

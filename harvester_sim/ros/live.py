@@ -15,8 +15,10 @@ region for the current spectrum and amplitude (:mod:`harvester_sim.march.stabili
 one wherever dt is stable (the paper's dtau = 0.05 in its cases), more for a stiff case
 (a small r, a large amplitude at a small U*), always on the same output grid.
 
-Simulated time is accumulated step by step, sim_time += dt / (U* omega_alpha), so a run
-with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t).
+Simulated time is piecewise uniform: within a segment of constant step length
+h = dt / (U* omega_alpha) step j lies at segment_start + j h (an integer j, never a running
+sum), and a change of U*, dt or omega_alpha starts a new segment at the current time, so a
+run with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t).
 
 The running limit-cycle estimate (:meth:`LiveMarch.lco`) applies the package's one rule
 (:func:`harvester_sim.march.measure.settled_cycle`, the same as the log comparison) to the
@@ -63,6 +65,10 @@ def build_systems(config: dict) -> dict[str, PolynomialSystem]:
     return systems
 
 
+def _step_seconds(config: dict) -> float:
+    return config["dt"] / (config["u_star"] * config["omega_alpha"])
+
+
 def checked_config(config: dict) -> dict:
     """The march's keys of ``config``, each validated (ValueError with the reason)."""
     out = {}
@@ -82,6 +88,9 @@ class Chunk:
     sim_time: np.ndarray
     full: dict[str, np.ndarray]      # (n, 15) reconstructed full states
     reduced: dict[str, np.ndarray]   # (n, q) the system's own coordinates
+    segment_start: float = 0.0       # sim_time[i] = segment_start + step_seconds * (first + i)
+    step_seconds: float = 0.0
+    first: int = 0                   # segment step number of the first step
 
     def __len__(self) -> int:
         return self.tau.size
@@ -94,7 +103,7 @@ class LiveMarch:
         self.config = checked_config(config)
         self.systems = systems or build_systems(self.config)
         self.tau = 0.0
-        self.sim_time = 0.0
+        self.segment_start, self.segment_steps = 0.0, 0
         self.steps = 0
         self._guards = self._new_guards()
         self.reset()
@@ -103,7 +112,20 @@ class LiveMarch:
     @property
     def step_seconds(self) -> float:
         """Simulated seconds per step: dtau / (U* omega_alpha)."""
-        return self.config["dt"] / (self.config["u_star"] * self.config["omega_alpha"])
+        return _step_seconds(self.config)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds: segment_start + segment_steps * step_seconds."""
+        return self.segment_start + self.step_seconds * self.segment_steps
+
+    def current(self) -> Chunk:
+        """The current state as a chunk of one step (step segment_steps of the segment)."""
+        return Chunk(tau=np.array([self.tau]), sim_time=np.array([self.sim_time]),
+                     full={n: s.reconstruct(self.states[n])[None] for n, s in self.systems.items()},
+                     reduced={n: np.array(z, dtype=float)[None] for n, z in self.states.items()},
+                     segment_start=self.segment_start, step_seconds=self.step_seconds,
+                     first=self.segment_steps)
 
     @property
     def substeps(self) -> dict[str, int]:
@@ -154,6 +176,8 @@ class LiveMarch:
             self.systems = systems
             self._clear_history()
         dt_changed = config["dt"] != self.config["dt"]
+        if _step_seconds(config) != self.step_seconds:
+            self.segment_start, self.segment_steps = self.sim_time, 0
         self.config = config
         if systems is not None or dt_changed:
             self._guards = self._new_guards()
@@ -188,14 +212,19 @@ class LiveMarch:
                               "~/reset restarts it")
             reduced[name], full[name] = z, x
         k = np.arange(1, valid + 1)
-        chunk = Chunk(tau=self.tau + dt * k, sim_time=self.sim_time + self.step_seconds * k,
+        j = self.segment_steps + k
+        chunk = Chunk(tau=self.tau + dt * k,
+                      sim_time=self.segment_start + self.step_seconds * j,
                       full={n: x[:valid] for n, x in full.items()},
-                      reduced={n: z[:valid] for n, z in reduced.items()})
+                      reduced={n: z[:valid] for n, z in reduced.items()},
+                      segment_start=self.segment_start, step_seconds=self.step_seconds,
+                      first=self.segment_steps + 1)
         if valid:
             for name in self.systems:
                 self.states[name] = reduced[name][valid - 1].copy()
             self._remember(chunk)
-            self.tau, self.sim_time = float(chunk.tau[-1]), float(chunk.sim_time[-1])
+            self.tau = float(chunk.tau[-1])
+            self.segment_steps += valid
             self.steps += valid
         return chunk
 

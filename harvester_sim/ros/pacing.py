@@ -1,10 +1,11 @@
-"""Wall clock to owed simulated time, without drift.
+"""Wall clock to owed simulated time, without drift; what a piece of the march costs.
 
 The target is computed from an anchor, never accumulated tick by tick:
 sim_target(now) = sim_anchor + rate (now - wall_anchor). The node marches the whole
 number of steps that brings its simulated time to within one step of the target, so
 after N wall seconds the simulated time is N x rate within one step, however the ticks
-jitter. The anchor moves only when the rate changes or the march pauses.
+jitter. The anchor moves only when the rate changes or the march pauses. ``PieceCost``
+sizes the pieces a tick marches in, so that a tick's work stays within its budget.
 """
 from __future__ import annotations
 
@@ -40,3 +41,42 @@ class Pacer:
             raise ValueError("an unpaced march owes no fixed number of steps")
         # the tiny slack keeps a step that lands exactly on the target from slipping a tick
         return max(0, math.floor((self.target(wall_now) - sim_now) / step_seconds + 1e-9))
+
+
+class PieceCost:
+    """What a step of the march costs (CPU seconds, publishing included), learnt from the
+    pieces marched: the ratio of the costs to the steps, each sum decaying by DECAY per
+    piece, so that the last few dozen pieces count.
+
+    The ratio of sums, not a mean of per-piece rates: a piece that publishes no sample is
+    cheap, the next one dear, and the mean of their rates overstates what a long piece
+    achieves. The per-piece overhead is counted as if it were per step, so the estimate
+    is on the safe side: a piece sized for ``seconds`` costs at most ``seconds`` plus one
+    overhead; at real time (a few steps a piece) it is smaller than it could be. A piece
+    counts at most OUTLIER times its expected cost, so that one slow piece (a first call,
+    a garbage collection) does not shrink the next ones; a lasting change of cost is
+    followed within a few dozen pieces.
+    """
+
+    DECAY = 0.98
+    OUTLIER = 4.0
+    PRIOR_STEPS = 100.0         # the initial guess counts as this many steps
+
+    def __init__(self, per_step: float = 5e-5):
+        self._seconds, self._steps = float(per_step) * self.PRIOR_STEPS, self.PRIOR_STEPS
+
+    @property
+    def per_step(self) -> float:
+        return self._seconds / self._steps
+
+    def update(self, steps: int, seconds: float) -> None:
+        """Account for a piece of ``steps`` steps that took ``seconds``."""
+        if steps <= 0 or not seconds >= 0:
+            return
+        seconds = min(seconds, self.OUTLIER * self.per_step * steps)
+        self._seconds = self.DECAY * self._seconds + seconds
+        self._steps = self.DECAY * self._steps + steps
+
+    def steps_within(self, seconds: float) -> int:
+        """The most steps a piece can have to cost about ``seconds`` (at least 1)."""
+        return max(1, int(seconds / self.per_step))
