@@ -245,8 +245,15 @@ class StepGuard:
 
 def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: float,
                  guard: StepGuard | None = None, *, bound: float = DIVERGED,
-                 backend: str | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+                 backend: str | None = None, inputs=None, trace: list | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, int]:
     """March ``n_steps`` output steps of ``dt``, each as the guard's m Heun sub-steps.
+
+    ``inputs``: None (u = 0), one row (m,) or one row per output step (n_steps, m), held
+    over all the sub-steps of its output step (zero-order hold). ``trace``: a list that
+    receives ``(first output step, count, m)`` for each stretch kept, so that a march
+    with exactly these sub-steps (:func:`harvester_sim.march.integrate` at dt / m,
+    ``record_every=m``) repeats this one.
 
     Returns ``(x_end, samples (k, n) after every output step, the largest m used)``,
     checking the amplitude every STRETCH output steps. A stretch whose amplitude needs
@@ -262,6 +269,8 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
 
     guard = guard or StepGuard(system, dt)
     x = np.array(x0, dtype=float)
+    if inputs is not None:
+        inputs = np.broadcast_to(np.asarray(inputs, dtype=float), (n_steps, system.inputs))
     samples = np.empty((n_steps, system.n))
     start = spring_amplitude(system, x)
     pos, stretch, used, least, outside = 0, STRETCH, 1, 1, False
@@ -273,7 +282,8 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
             exc.samples = samples[:pos]
             raise
         with np.errstate(over="ignore", invalid="ignore"):
-            x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend)
+            x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend,
+                                 inputs=None if inputs is None else inputs[pos:pos + k])
             out = ~np.all(np.abs(system.reconstruct(s)) <= bound, axis=1)   # NaN: out too
         first_out = int(np.argmax(out)) if out.any() else k
         reached = np.maximum(spring_amplitude(system, s[:first_out]), start)
@@ -290,6 +300,8 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
             continue
         samples[pos:pos + first_out + (first_out < k)] = s[:first_out + 1]
         used = max(used, m)
+        if trace is not None:
+            trace.append((pos, min(k, first_out + 1), m))
         guard.substeps(reached, span=k * dt)
         if first_out < k:                                    # the solution's own growth
             return s[first_out], samples[:pos + first_out + 1], used

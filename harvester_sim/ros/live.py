@@ -20,6 +20,18 @@ h = dt / (U* omega_alpha) step j lies at segment_start + j h (an integer j, neve
 sum), and a change of U*, dt or omega_alpha starts a new segment at the current time, so a
 run with changing U* still maps tau to wall seconds exactly (tau = U* omega_alpha t).
 
+The inputs u = (w_g, u_delta) (:data:`~harvester_sim.model.system.INPUT_NAMES`) are the
+held ``command`` plus, with ``gust_model: dryden``, the node's own turbulence (one value of
+:class:`~harvester_sim.model.turbulence.DrydenGenerator` per output step, at the step dt
+in tau), each held over its output step and all its sub-steps (zero-order hold); every
+model gets the same u through its own B. A change of a gust_* parameter starts the
+sequence of ``gust_seed`` afresh; a change of dt continues the same realisation at the new
+step; U* does not enter (the turbulence is generated in tau, its intensity is per U).
+``records`` receives a :class:`Record` wherever what the march applies changes (the held
+command, the sub-steps of a model), on every change of the configuration and on every
+reset: with the logged configuration these repeat the march exactly
+(``advance(n, substeps=...)``, :mod:`harvester_sim.logs.resimulate`).
+
 The running limit-cycle estimate (:meth:`LiveMarch.lco`) applies the package's one rule
 (:func:`harvester_sim.march.measure.settled_cycle`, the same as the log comparison) to the
 recent history of the march: the last HISTORY_TAU (or HISTORY_CYCLES of the cycle last
@@ -33,12 +45,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..march import initial_state
+from ..march import initial_state, integrate
 from ..march.measure import WINDOW_TAU, settled_cycle
 from ..march.stability import StabilityError, StepGuard, march_stable
 from ..model import Harvester, nfom
-from ..model.system import V, PolynomialSystem
-from .parameters import MODEL_KEYS, check
+from ..model.system import GUST, INPUT_NAMES, V, PolynomialSystem
+from ..model.turbulence import Dryden, DrydenGenerator
+from .parameters import GUST_KEYS, MODEL_KEYS, check
 
 REBUILD_KEYS = ("u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref")
 HISTORY_TAU = 1.5 * WINDOW_TAU
@@ -80,6 +93,21 @@ def checked_config(config: dict) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class Record:
+    """From step ``step`` on (after ``step`` steps of the run, at ``sim_time`` and ``tau``)
+    the march applies the held ``command`` (one value per input, turbulence excluded) with
+    ``substeps`` {model: Heun sub-steps per output step}; ``reset``: the state was reset
+    to the initial condition here."""
+
+    step: int
+    sim_time: float
+    tau: float
+    command: tuple[float, ...]
+    substeps: dict
+    reset: bool = False
+
+
 @dataclass
 class Chunk:
     """The steps marched by one ``advance``: times (n,) and, per model, states."""
@@ -105,6 +133,10 @@ class LiveMarch:
         self.tau = 0.0
         self.segment_start, self.segment_steps = 0.0, 0
         self.steps = 0
+        self.command = np.zeros(len(INPUT_NAMES))
+        self.records: list[Record] = []
+        self._recorded = None
+        self._turbulence = self._new_turbulence()
         self._guards = self._new_guards()
         self.reset()
 
@@ -135,11 +167,38 @@ class LiveMarch:
     def _new_guards(self) -> dict[str, StepGuard]:
         return {name: StepGuard(s, self.config["dt"]) for name, s in self.systems.items()}
 
+    def _new_turbulence(self) -> DrydenGenerator | None:
+        if self.config["gust_model"] == "none":
+            return None
+        return Dryden(self.config["gust_intensity"], self.config["gust_length_scale"]).generator(
+            self.config["dt"], self.config["gust_seed"])
+
     def reset(self) -> None:
-        """Back to the paper's initial condition; tau and the clock keep running forward."""
+        """Back to the paper's initial condition; tau and the clock keep running forward
+        (and so do the command and the turbulence: they are the air, not the wing)."""
         self.states = {name: initial_state(s) for name, s in self.systems.items()}
         self.fault: str | None = None
         self._clear_history()
+        self._record(0, self.substeps, reset=True)
+
+    def set_command(self, command) -> None:
+        """Hold ``command`` (one value per input) from the next step on."""
+        command = np.array(command, dtype=float).reshape(len(INPUT_NAMES))
+        if not np.all(np.isfinite(command)):
+            raise ValueError(f"command must be finite, got {command.tolist()}")
+        self.command = command
+
+    def _record(self, offset: int, substeps: dict, *, force: bool = False,
+                reset: bool = False) -> None:
+        """Append a Record for the step ``offset`` steps from now, if anything changed."""
+        key = (tuple(self.command.tolist()), tuple(substeps.items()))
+        if force or reset or key != self._recorded:
+            self._recorded = key
+            self.records.append(Record(
+                step=self.steps + offset,
+                sim_time=self.segment_start + self.step_seconds * (self.segment_steps + offset),
+                tau=self.tau + self.config["dt"] * offset, command=key[0],
+                substeps=dict(substeps), reset=reset))
 
     def flutter_margin(self, name: str) -> float:
         """Largest real part of the current spectrum of A (> 0: beyond flutter)."""
@@ -176,23 +235,42 @@ class LiveMarch:
             self.systems = systems
             self._clear_history()
         dt_changed = config["dt"] != self.config["dt"]
+        gust_changed = any(config[k] != self.config[k] for k in GUST_KEYS)
         if _step_seconds(config) != self.step_seconds:
             self.segment_start, self.segment_steps = self.sim_time, 0
         self.config = config
+        if gust_changed:
+            self._turbulence = self._new_turbulence()
+        elif dt_changed and self._turbulence is not None:   # the same realisation, new step
+            self._turbulence = DrydenGenerator.from_state({**self._turbulence.state(),
+                                                           "dt": config["dt"]})
         if systems is not None or dt_changed:
             self._guards = self._new_guards()
+        self._record(0, self.substeps, force=True)
 
     # -- stepping ----------------------------------------------------------------
-    def advance(self, n_steps: int) -> Chunk:
-        """March ``n_steps`` steps of dt (fewer if the state diverges: then ``fault`` is set)."""
+    def advance(self, n_steps: int, substeps: dict[str, int] | None = None) -> Chunk:
+        """March ``n_steps`` steps of dt (fewer if the state diverges: then ``fault`` is set),
+        with the inputs held over each step (module doc). ``substeps`` {model: m}: march
+        every step as exactly m Heun sub-steps instead of the step guard's choice (to
+        repeat a logged run from its records)."""
         if self.fault is not None:
             n_steps = 0
         dt, bound = self.config["dt"], self.config["divergence_bound"]
-        reduced, full, valid = {}, {}, n_steps
+        u, turbulence = self._inputs(n_steps)
+        reduced, full, valid, traces = {}, {}, n_steps, {}
         for name, system in self.systems.items():
+            traces[name] = []
             try:
-                _, z, _ = march_stable(system, self.states[name], n_steps, dt, self._guards[name],
-                                       bound=bound)
+                if substeps is None:
+                    _, z, _ = march_stable(system, self.states[name], n_steps, dt,
+                                           self._guards[name], bound=bound, inputs=u,
+                                           trace=traces[name])
+                else:
+                    m = int(substeps[name])
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        z = integrate(system, self.states[name], n_steps * m, dt / m,
+                                      record_every=m, inputs=u)[1]
             except StabilityError as exc:
                 z = exc.samples if exc.samples is not None else np.zeros((0, system.n))
                 valid = min(valid, z.shape[0])
@@ -219,6 +297,11 @@ class LiveMarch:
                       reduced={n: z[:valid] for n, z in reduced.items()},
                       segment_start=self.segment_start, step_seconds=self.step_seconds,
                       first=self.segment_steps + 1)
+        if valid < n_steps and turbulence is not None:   # drawn for the steps marched only
+            self._turbulence = DrydenGenerator.from_state(turbulence)
+            self._turbulence.sample(valid)
+        if substeps is None:
+            self._record_runs(traces, valid)
         if valid:
             for name in self.systems:
                 self.states[name] = reduced[name][valid - 1].copy()
@@ -227,6 +310,24 @@ class LiveMarch:
             self.segment_steps += valid
             self.steps += valid
         return chunk
+
+    def _inputs(self, n_steps: int) -> tuple[np.ndarray | None, dict | None]:
+        """(u for the next ``n_steps`` steps: None for u = 0, one held row, or one row per
+        step with turbulence; the turbulence generator's state before it drew them)."""
+        if self._turbulence is None:
+            return (self.command.copy() if self.command.any() else None), None
+        before = self._turbulence.state()
+        u = np.tile(self.command, (n_steps, 1))
+        u[:, GUST] += self._turbulence.sample(n_steps)
+        return u, before
+
+    def _record_runs(self, traces: dict, valid: int) -> None:
+        """Records for the runs of constant sub-steps of the first ``valid`` steps."""
+        starts = sorted({pos for trace in traces.values() for pos, _, _ in trace if pos < valid})
+        for start in starts:
+            self._record(start, {name: next(m for pos, count, m in trace
+                                            if pos <= start < pos + count)
+                                 for name, trace in traces.items()})
 
     def _own_growth(self, name: str) -> str:
         """Why a divergence is the model's own, not the step's (the step is guarded)."""

@@ -56,6 +56,18 @@ def state(x_full, z, tau: float, sim_time_s: float) -> JointState:
     return msg
 
 
+def inputs(record, names) -> JointState:
+    """A march record (:class:`harvester_sim.ros.live.Record`): positions are the held
+    command of each input (``names``), then ``step`` (steps before the first one it applies
+    to), ``reset`` (1: the state was reset there) and ``substeps/<model>``; effort = [tau]."""
+    labels = list(names) + ["step", "reset"] + [f"substeps/{n}" for n in record.substeps]
+    values = ([float(v) for v in record.command] + [float(record.step), float(record.reset)]
+              + [float(m) for m in record.substeps.values()])
+    msg = JointState(name=labels, position=values, effort=[float(record.tau)])
+    msg.header.stamp = stamp(record.sim_time)
+    return msg
+
+
 def voltage(x_full) -> Float64:
     return float64(x_full[V])
 

@@ -8,6 +8,10 @@ callbacks validate and build a change (``LiveMarch.candidate``) and stage it; th
 applies staged changes before it steps. Everything runs in one executor thread, so a
 service or a change is always handled between two steps, about two tick budgets late at
 most.
+The inputs ``gust`` and ``flap_moment`` (std_msgs/Float64, relative to the namespace; one
+command drives every model marched) are validated, limited and timed out (``Command``)
+and held by the march from its next step on; what the march applies is published on
+``inputs`` wherever it changes (``LiveMarch.records``), so that a log repeats exactly.
 Every callback is guarded: an unexpected exception stops the march as a fault, is logged
 once with its traceback and reported on /diagnostics; the node stays up, ~/reset recovers.
 """
@@ -35,7 +39,9 @@ from visualization_msgs.msg import MarkerArray
 from .. import __version__
 from ..logs.cdr import serialize
 from ..logs.writer import McapLogger, type_name
+from ..model.system import INPUT_NAMES
 from . import messages
+from .commands import Command
 from .live import LiveMarch
 from .markers import SectionMarkers, model_offsets
 from .pacing import Pacer, PieceCost
@@ -54,6 +60,9 @@ LCO_PERIOD = 0.5            # wall seconds
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
 SAMPLE_QOS = QoSProfile(depth=100)   # bursts of samples when running faster than real time
 MARKER_QOS = QoSProfile(depth=10)    # a display stream: only the newest frames matter
+COMMAND_QOS = QoSProfile(depth=10)   # reliable, as ros2 topic pub and most controllers offer
+INPUT_LIMITS = {"gust": "max_gust", "flap_moment": "max_flap_moment"}
+"""The parameter that limits each command input."""
 SERVICE_QOS = QoSProfile(depth=1000)  # a burst of requests is queued, not dropped (as rclpy's
                                       # parameter services)
 ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -79,8 +88,11 @@ class HarvesterNode(Node):
         self.accepted = self.applied = 0
         self.internal_errors = 0
         self._errors_logged: set = set()
+        self.commands = {name: Command(name, self.values[INPUT_LIMITS[name]],
+                                       self.values["command_timeout"]) for name in INPUT_NAMES}
         self._create_interfaces()
         self.log = self._open_log(self.values["log_path"])
+        self._publish_records()
 
         self.march.advance(0)           # loads the compiled kernel before the clock starts
         now = time.monotonic()
@@ -133,6 +145,11 @@ class HarvesterNode(Node):
         self.pubs = {name: {topic: self.create_publisher(
             kind, f"{name}/{topic}" if several else topic, SAMPLE_QOS)
             for topic, kind in TOPICS} for name in self.march.systems}
+        self.inputs_pub = self.create_publisher(messages.JointState, "inputs", SAMPLE_QOS)
+        self.command_subs = {name: self.create_subscription(
+            messages.Float64, name, self._guarded(
+                f"the {name} subscription", lambda msg, name=name: self._on_command(name, msg)),
+            COMMAND_QOS) for name in INPUT_NAMES}
         self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
         self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
         self.markers = self._create_markers()
@@ -166,6 +183,9 @@ class HarvesterNode(Node):
                 log.add_channel(pubs[topic].topic_name, type_name(kind), SAMPLE_QOS)
         for pub, _ in self.markers.values():
             log.add_channel(pub.topic_name, type_name(MarkerArray), MARKER_QOS)
+        log.add_channel(self.inputs_pub.topic_name, type_name(messages.JointState), SAMPLE_QOS)
+        for sub in self.command_subs.values():
+            log.add_channel(sub.topic_name, type_name(messages.Float64), COMMAND_QOS)
         log.add_channel("/clock", "rosgraph_msgs/msg/Clock")
         log.add_channel("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
         log.add_channel("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
@@ -214,6 +234,43 @@ class HarvesterNode(Node):
                 pass
         return fault
 
+    # -- inputs ------------------------------------------------------------------
+    def _on_command(self, name: str, msg) -> None:
+        """A command on ``gust`` or ``flap_moment``: logged as received, held by the march
+        from its next step when valid (clamped to the limit), refused when not finite."""
+        command = self.commands[name]
+        if self.log is not None:
+            self.log.write(self.command_subs[name].topic_name, msg,
+                           messages.sim_ns(self.march.sim_time))
+        came_back = command.timed_out
+        before = (command.refused, command.clamped)
+        if command.receive(msg.data, time.monotonic()):
+            self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
+        if (command.refused, command.clamped) != before and not any(before):
+            self.get_logger().warn(f"{name}: refused a command that is not finite"
+                                   if command.refused else
+                                   f"{name}: clamped a command beyond {INPUT_LIMITS[name]} = "
+                                   f"{command.limit:g} (further ones are counted on "
+                                   "/diagnostics)")
+        if came_back and not command.timed_out:
+            self._publish_diagnostics()
+
+    def _expire_commands(self, now: float) -> None:
+        """Silent inputs return to 0 (WARN on /diagnostics at once)."""
+        expired = [name for name, command in self.commands.items() if command.expire(now)]
+        if expired:
+            self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
+            for name in expired:
+                self.get_logger().warn(f"{name}: no command for {self.commands[name].timeout:g} "
+                                       "s (command_timeout): returned to 0")
+            self._publish_diagnostics()
+
+    def _publish_records(self) -> None:
+        """What the march applies from each of its new records on, on ``inputs``."""
+        records, self.march.records = self.march.records, []
+        for record in records:
+            self._publish(self.inputs_pub, messages.inputs(record, INPUT_NAMES), record.sim_time)
+
     # -- parameters and services -------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
@@ -234,7 +291,13 @@ class HarvesterNode(Node):
         while self._pending:
             changes, config, systems = self._pending.pop(0)   # a failing change is dropped
             self.march.apply(config, systems)
+            self._publish_records()       # before the change, which applies from its step
             self.values.update(changes)
+            if any(key in changes for key in ("command_timeout", *INPUT_LIMITS.values())):
+                for name, command in self.commands.items():
+                    command.set_limits(self.values[INPUT_LIMITS[name]],
+                                       self.values["command_timeout"])
+                self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
             if "real_time_factor" in changes:
                 self.rtf = changes["real_time_factor"]
                 self._rebase(self.rtf)
@@ -257,6 +320,7 @@ class HarvesterNode(Node):
     def _on_reset(self, request, response):
         self._apply_pending()
         self.march.reset()
+        self._publish_records()
         self.reported_fault = None
         self._rebase()
         response.success = True
@@ -280,6 +344,7 @@ class HarvesterNode(Node):
             self._rebase()
         now = time.monotonic()
         self._apply_pending()
+        self._expire_commands(now)
         if now - self._last_lco >= LCO_PERIOD:
             self._last_lco = now
             self._publish_lco()
@@ -312,6 +377,7 @@ class HarvesterNode(Node):
             n = int(min(owed, piece))
             start = time.thread_time()
             chunk = self.march.advance(n)
+            self._publish_records()
             self._publish_samples(chunk)
             self.cost.update(n, time.thread_time() - start)
             owed -= n
@@ -428,6 +494,7 @@ class HarvesterNode(Node):
                     "substeps": self.march.substeps[name],
                     "u_star": system.case.u_star, "mounting": system.case.mounting,
                     "chi": system.case.chi, "r": system.case.r}, fqn))
+        statuses.append(self._inputs_status(fqn))
         if self.log is None:
             statuses.append(messages.status("harvester_sim: log", "ok", "disabled", {}, fqn))
         else:
@@ -435,6 +502,26 @@ class HarvesterNode(Node):
                 "harvester_sim: log", "error" if self.log.error else "ok",
                 self.log.error or "logging", {"path": str(self.log.path)}, fqn))
         return statuses
+
+    def _inputs_status(self, fqn: str):
+        """The commands held, their counts, the turbulence; WARN while an input is silent."""
+        silent = [c for c in self.commands.values() if c.timed_out]
+        counts = {k: v for c in self.commands.values() for k, v in c.counts().items()}
+        if silent:
+            level, text = "warn", "; ".join(
+                f"{c.name} silent for more than command_timeout = {c.timeout:g} s: returned "
+                "to 0" for c in silent)
+        else:
+            level = "ok"
+            text = ", ".join(f"{c.name} {c.value:g}" for c in self.commands.values())
+        turbulence = self.values["gust_model"]
+        if turbulence != "none":
+            text += (f"; {turbulence} turbulence sigma_w/U {self.values['gust_intensity']:g}, "
+                     f"L_w/b {self.values['gust_length_scale']:g}, seed {self.values['gust_seed']}")
+        return messages.status("harvester_sim: inputs", level, text, {
+            **counts, "command_timeout": self.values["command_timeout"],
+            "max_gust": self.values["max_gust"], "max_flap_moment": self.values["max_flap_moment"],
+            "gust_model": turbulence}, fqn)
 
     def close(self) -> None:
         """Finish the log (summary and index)."""

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from ..model.parameters import MOUNTINGS, TREATMENTS
 
 MODELS = ("nfom", "nrom", "both")
+GUST_MODELS = ("none", "dryden")
+SEED_MAX = 2**31 - 1
 DEFAULT_OMEGA_ALPHA = 10.0
 """Pitch natural frequency omega_alpha [rad/s] of the default wing (1.59 Hz): with
 U* = 7 the flutter cycle (omega0 = 0.0845 per unit tau) is at 0.94 Hz of wall time."""
@@ -41,7 +43,12 @@ class Spec:
     def check(self, value) -> str | None:
         """Why ``value`` is refused, or None when it is acceptable."""
         kind = type(self.default)
-        if kind is float:
+        if kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                return f"{self.name} must be an integer, got {type(value).__name__} {value!r}"
+            if not self.low <= value <= self.high:
+                return f"{self.name} must lie in [{self.low}, {self.high}], got {value!r}"
+        elif kind is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 return f"{self.name} must be a double, got {type(value).__name__} {value!r}"
             if not math.isfinite(value):
@@ -107,14 +114,31 @@ PARAMETERS: tuple[Spec, ...] = (
          read_only=True),
     Spec("frame_id", "harvester", "header frame of the markers (the drawing plane is its "
          "X-Z plane, Z up)", read_only=True, constraints="a non-empty frame name"),
+    Spec("command_timeout", 0.5, "wall seconds after the last valid command on gust or "
+         "flap_moment at which that input returns to 0 (WARN on /diagnostics until commands "
+         "come again); 0 holds the last command forever", 0.0, 3600.0),
+    Spec("max_gust", 0.1, "largest |w_g| a gust command may ask (vertical gust velocity / U); "
+         "beyond it the command is clamped and counted", 0.0, 1.0),
+    Spec("max_flap_moment", 0.1, "largest |u_delta| a flap_moment command may ask (hinge "
+         "moment / flap hinge stiffness, the static flap angle in rad it would hold); beyond "
+         "it the command is clamped and counted", 0.0, 10.0),
+    Spec("gust_model", "none", "turbulence the node generates and adds to the commanded gust: "
+         "none, or dryden (vertical Dryden turbulence, seeded)", choices=GUST_MODELS),
+    Spec("gust_intensity", 0.01, "Dryden intensity sigma_w / U", 0.0, 1.0),
+    Spec("gust_length_scale", 10.0, "Dryden length scale L_w / b (per unit semi-chord)",
+         0.1, 1e5),
+    Spec("gust_seed", 0, "seed of the generated turbulence (a change starts a new sequence)",
+         0, SEED_MAX),
     Spec("log_path", "", "MCAP log of the run: a bag folder (default runs/harvester_sim-<UTC>, "
          "rosbag2's layout) or a file ending in .mcap; empty disables logging; read-only so "
          "nobody can redirect the node's writes",
          read_only=True),
 )
 BY_NAME = {spec.name: spec for spec in PARAMETERS}
+GUST_KEYS = ("gust_model", "gust_intensity", "gust_length_scale", "gust_seed")
+"""The parameters of the turbulence the node generates."""
 MODEL_KEYS = ("model", "u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref", "dt",
-              "omega_alpha", "divergence_bound")
+              "omega_alpha", "divergence_bound") + GUST_KEYS
 """The parameters the march itself reads (the rest belong to the node)."""
 
 
@@ -151,12 +175,18 @@ def descriptor(spec: Spec):
     """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description)."""
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 
+    from rcl_interfaces.msg import IntegerRange
+
     kind = {float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
-            bool: ParameterType.PARAMETER_BOOL}[type(spec.default)]
+            bool: ParameterType.PARAMETER_BOOL,
+            int: ParameterType.PARAMETER_INTEGER}[type(spec.default)]
     constraints = spec.constraints or (f"one of {', '.join(spec.listed)}" if spec.choices else "")
     desc = ParameterDescriptor(name=spec.name, type=kind, description=spec.description,
                                additional_constraints=constraints, read_only=spec.read_only)
     if kind == ParameterType.PARAMETER_DOUBLE:
         desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
                                                         to_value=float(spec.high), step=0.0)]
+    elif kind == ParameterType.PARAMETER_INTEGER:
+        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                           step=1)]
     return desc
