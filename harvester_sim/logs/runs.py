@@ -40,15 +40,23 @@ def parameter_timeline(log) -> list[tuple[int, dict]]:
     timeline = [(start, dict(log.config))]
     if "/parameter_events" in log.topic_channels():
         for _, event in log.decode("/parameter_events"):
-            changes = {}
-            for p in list(event.new_parameters) + list(event.changed_parameters):
-                name = _VALUE_FIELD.get(int(p.value.type))
-                if name is not None:
-                    value = getattr(p.value, name)
-                    changes[p.name] = list(value) if isinstance(value, (list, tuple)) else value
+            changes = parameter_values(event)
             if changes:
                 timeline.append((_stamp_ns(event.stamp), changes))
     return timeline
+
+
+def parameter_values(event, new: bool = True) -> dict:
+    """{name: value} of a decoded ParameterEvent: its changed parameters, and (``new``)
+    its new ones (the node's initial values)."""
+    params = (list(event.new_parameters) if new else []) + list(event.changed_parameters)
+    changes = {}
+    for p in params:
+        name = _VALUE_FIELD.get(int(p.value.type))
+        if name is not None:
+            value = getattr(p.value, name)
+            changes[p.name] = list(value) if isinstance(value, (list, tuple)) else value
+    return changes
 
 
 def segments_of(timeline) -> list[dict]:

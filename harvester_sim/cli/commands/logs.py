@@ -1,4 +1,5 @@
-"""compare, info, replay: the run logs of the sim node (a bag folder or an MCAP file)."""
+"""compare, info, replay, resimulate: the run logs of the sim node (a bag folder or an
+MCAP file)."""
 from __future__ import annotations
 
 import math
@@ -24,6 +25,15 @@ def register(sub) -> None:
     p.add_argument("log", metavar="RUN.mcap")
     add_json(p)
     p.set_defaults(func=run_info)
+
+    p = sub.add_parser("resimulate", help="march a run log's configuration again with its "
+                       "logged inputs; the largest difference from its logged states")
+    p.add_argument("log", metavar="RUN.mcap", help="a bag folder or an MCAP file of the node")
+    p.add_argument("--tolerance", type=float, default=1e-9, metavar="T",
+                   help="largest difference that counts as reproduced (exit status 1 "
+                   "beyond it; default 1e-9)")
+    add_json(p)
+    p.set_defaults(func=run_resimulate)
 
     p = sub.add_parser("replay", help="republish a run log onto its ROS 2 topics")
     p.add_argument("log", metavar="RUN.mcap")
@@ -138,6 +148,38 @@ def run_info(args) -> int:
             lines.append("  (no changes)")
         return "\n".join(lines)
     return emit(args, payload, text)
+
+
+def run_resimulate(args) -> int:
+    from ...logs.resimulate import INPUTS_TOPIC, resimulate
+    from ...logs.runs import TOPICS
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
+        raise ValueError(f"--tolerance must be a finite number >= 0, got {args.tolerance!r}")
+    log = _read(args.log, topics=(*TOPICS, INPUTS_TOPIC))
+    result = resimulate(log, progress=Progress("resimulate"))
+    unmatched = sum(m["unmatched"] for m in result["models"].values())
+    diff = result["max_abs_diff"]
+    result["reproduced"] = diff is not None and diff <= args.tolerance and not unmatched
+    result["tolerance"] = args.tolerance
+    result["log"] = str(log.path)
+    result["truncated"] = log.truncated
+
+    def text():
+        lines = [f"{log.path}: {result['steps']} steps re-simulated, {result['records']} input "
+                 f"records, {result['parameter_changes']} parameter changes, "
+                 f"{result['resets']} resets" + (f" (TRUNCATED: {log.truncated})"
+                                                  if log.truncated else "")]
+        for name, m in result["models"].items():
+            lines.append(f"  {name}: {m['compared']} of {m['samples']} logged states compared, "
+                         f"largest difference {_fmt(m['max_abs_diff'], '.3e')}"
+                         + (f" (at tau {m['worst_tau']:.2f})" if m["worst_tau"] is not None
+                            else "")
+                         + (f", {m['unmatched']} not reached" if m["unmatched"] else ""))
+        lines.append(("reproduced" if result["reproduced"] else "NOT reproduced")
+                     + f" (tolerance {args.tolerance:g})")
+        return "\n".join(lines)
+    emit(args, result, text)
+    return 0 if result["reproduced"] else 1
 
 
 def run_replay(args) -> int:
