@@ -234,6 +234,8 @@ NODE_CASES = [
     (["-p", "log_path:={afile}/x.mcap"], "is not a folder"),
     (["-p", "u_star:=1e308"], "u_star"), (["-p", "u_star:=7"], "double"),
     (["-p", "r:=0.0"], "r"), (["-p", "mounting:=wing"], "mounting"),
+    (["-p", "gust_model:=storm"], "none, dryden"), (["-p", "gust_seed:=-1"], "gust_seed"),
+    (["-p", "command_timeout:=-0.5"], "command_timeout"),
     (["-p", "use_sim_time:=maybe"], "use_sim_time"),
     (["-p", "log_path:="], "parameter override rule"),
     (["-r", "__ns:=/1bad"], "remap rule"), (["--log-level", "bogus"], "log level"),

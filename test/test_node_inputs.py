@@ -100,10 +100,33 @@ def test_a_silent_command_returns_to_zero_after_the_timeout(start, probe):
     assert warned[1]["flap_moment"] == "0.0" and warned[1]["flap_moment_timeouts"] == "1"
     assert record_of(inputs[-1][1])["flap_moment"] == 0.0 or probe.spin_until(
         lambda: record_of(inputs[-1][1])["flap_moment"] == 0.0, 5, "the march told")
+    client = probe.parameters()
+    for name, value, word in (("gust_model", "storm", "none, dryden"),
+                              ("gust_seed", -1, "out of range"),
+                              ("gust_seed", 1.5, "type"),
+                              ("command_timeout", math.nan, "out of range"),
+                              ("max_gust", 2.0, "out of range"),
+                              ("gust_length_scale", 0.0, "out of range")):
+        (result,) = probe.set(client, **{name: value})
+        assert not result.successful and word in result.reason, (name, result.reason)
     flap.publish(Float64(data=0.02))
     cleared = probe.spin_until(lambda: (s := inputs_status(diag)) and s[0].level == DiagnosticStatus.OK and s, 5,
                                "the WARN cleared")
     assert cleared[1]["flap_moment"] == "0.02" and cleared[1]["flap_moment_received"] == "2"
+
+
+def test_the_new_parameters_have_typed_ranged_descriptors():
+    from rcl_interfaces.msg import ParameterType
+
+    from harvester_sim.ros.parameters import BY_NAME, descriptor
+    seed = descriptor(BY_NAME["gust_seed"])
+    assert seed.type == ParameterType.PARAMETER_INTEGER
+    assert (seed.integer_range[0].from_value, seed.integer_range[0].to_value) == (0, 2**31 - 1)
+    for name in ("command_timeout", "max_gust", "max_flap_moment", "gust_intensity",
+                 "gust_length_scale"):
+        d = descriptor(BY_NAME[name])
+        assert d.type == ParameterType.PARAMETER_DOUBLE and d.floating_point_range, name
+    assert "none, dryden" in descriptor(BY_NAME["gust_model"]).additional_constraints
 
 
 def test_non_finite_commands_are_refused_and_beyond_limits_clamped(start, probe):

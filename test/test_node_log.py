@@ -52,7 +52,7 @@ def test_default_log_is_a_rosbag2_folder_with_exact_cdr_on_every_topic(ros_env, 
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
     expected = {f"/{m}/{t}" for m in ("nfom", "nrom")
                 for t in ("voltage", "power", "joint_states", "state", "lco", "markers")}
-    expected |= {"/clock", "/diagnostics", "/parameter_events"}
+    expected |= {"/clock", "/diagnostics", "/parameter_events", "/inputs"}
     assert set(counts) == expected, counts
 
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]

@@ -43,7 +43,13 @@ def test_config_file_holds_the_documented_defaults():
     ("mounting", "none", "plunge, pitch, flap"), ("model", "fom", "nfom, nrom, both"),
     ("treatment", "taylor", "reproject, expand"), ("basis", "critical,bogus", "basis"),
     ("real_time_factor", -1.0, "real_time_factor"), ("sample_rate", 0.0, "sample_rate"),
-    ("start_paused", 1, "bool"), ("warp", 1.0, "unknown")])
+    ("start_paused", 1, "bool"), ("warp", 1.0, "unknown"),
+    ("command_timeout", -0.1, "[0, 3600]"), ("command_timeout", math.inf, "finite"),
+    ("max_gust", 1.5, "max_gust"), ("max_flap_moment", math.nan, "finite"),
+    ("gust_model", "storm", "none, dryden"), ("gust_intensity", -0.01, "gust_intensity"),
+    ("gust_length_scale", 0.0, "gust_length_scale"), ("gust_seed", -1, "gust_seed"),
+    ("gust_seed", 2**31, "gust_seed"), ("gust_seed", 1.5, "integer"),
+    ("gust_seed", True, "integer")])
 def test_invalid_values_are_refused_with_a_reason(name, value, word):
     reason = check(name, value)
     assert reason is not None and word in reason, reason
