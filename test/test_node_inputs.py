@@ -69,7 +69,8 @@ def test_a_step_gust_gives_the_offline_gust_response(start, probe):
     n = k0 + int(span / dt)
     u = np.zeros((n, system.inputs))
     u[k0:, GUST] = amplitude
-    expected = np.vstack([initial_state(system), linear_march(system, initial_state(system), u, dt)])
+    x0 = initial_state(system)
+    expected = np.vstack([x0, linear_march(system, x0, u, dt)])
     got = [(round(m.effort[0] / dt), m.position[V]) for _, m in states
            if applied["tau"] - 20.0 <= m.effort[0] <= applied["tau"] + span]
     steps = np.array([k for k, _ in got])
@@ -81,8 +82,7 @@ def test_a_step_gust_gives_the_offline_gust_response(start, probe):
           f"largest voltage difference {100 * error:.4f} % of it")
     assert error < 5e-3
     # the gust really drove it: without it the decay alone is far from the samples
-    free = np.vstack([initial_state(system),
-                      linear_march(system, initial_state(system), np.zeros_like(u), dt)])
+    free = np.vstack([x0, linear_march(system, x0, np.zeros_like(u), dt)])
     assert np.max(np.abs(v - free[steps, V])) > 0.5 * np.max(np.abs(reference))
 
 

@@ -32,6 +32,10 @@ def test_default_log_is_a_rosbag2_folder_with_exact_cdr_on_every_topic(ros_env, 
         probe.spin_until(lambda: len(volts) > 20, 30, "/nrom/voltage")
         client = probe.parameters()
         assert all(r.successful for r in probe.set(client, u_star=7.25, mounting="pitch"))
+        for topic in ("/gust", "/flap_moment"):     # commands are logged as received
+            pub = probe.node.create_publisher(Float64, topic, 10)
+            probe.spin_until(lambda: pub.get_subscription_count(), 10, f"the node on {topic}")
+            pub.publish(Float64(data=0.001))
         probe.spin_for(1.5)                  # a lco and a diagnostics message after the change
     finally:
         if probe is not None:
@@ -52,7 +56,7 @@ def test_default_log_is_a_rosbag2_folder_with_exact_cdr_on_every_topic(ros_env, 
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
     expected = {f"/{m}/{t}" for m in ("nfom", "nrom")
                 for t in ("voltage", "power", "joint_states", "state", "lco", "markers")}
-    expected |= {"/clock", "/diagnostics", "/parameter_events", "/inputs"}
+    expected |= {"/clock", "/diagnostics", "/parameter_events", "/inputs", "/gust", "/flap_moment"}
     assert set(counts) == expected, counts
 
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
