@@ -172,9 +172,12 @@ def test_marker_rate_is_wall_time_whatever_the_real_time_factor(start, probe):
 @pytest.mark.ros
 def test_marker_rate_zero_publishes_no_markers(start, probe):
     start({"model": "nfom", "marker_rate": 0.0, "log_path": ""})
-    probe.spin_for(2.0)
-    topics = dict(probe.node.get_topic_names_and_types())
-    assert "/voltage" in topics and "/markers" not in topics
+    # the node creates every publisher before it starts: once /voltage is discovered,
+    # a markers topic would be too
+    probe.spin_until(lambda: "/voltage" in dict(probe.node.get_topic_names_and_types()),
+                     20.0, "/voltage discovered")
+    probe.spin_for(1.0)
+    assert "/markers" not in dict(probe.node.get_topic_names_and_types())
 
 
 @pytest.mark.ros
