@@ -17,7 +17,7 @@
     omega_alpha: 10.0           # pitch natural frequency [rad/s]: tau = U* omega_alpha t
     real_time_factor: 1.0       # 1 = real time, 0 = as fast as possible
     sample_rate: 50.0           # samples per simulated second
-    divergence_bound: 100.0     # stop the march beyond this |state|
+    divergence_bound: 10000.0   # stop the march beyond this |state|
     start_paused: false
     marker_rate: 30.0           # section markers per wall second (0 disables them)
     frame_id: harvester         # header frame of the markers

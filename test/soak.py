@@ -217,11 +217,12 @@ def summarise(report: dict, state: Stream, voltage: Stream) -> None:
 
 
 def check_log(workdir: Path) -> dict:
-    """The run's MCAP log through rosbags: every message decoded, counts, and every
-    instant of the 50 samples/s segments present in /state."""
-    logs = sorted((workdir / "runs").glob("*.mcap"))
+    """The run's log (the node's default: one rosbag2 folder in runs/, its metadata.yaml
+    and MCAP file) through rosbags: every message decoded, counts, and every instant of
+    the 50 samples/s segments present in /state."""
+    logs = sorted(p for p in (workdir / "runs").glob("*") if p.is_dir())
     if len(logs) != 1:
-        return {"readable": False, "error": f"expected one log in runs/, found {len(logs)}"}
+        return {"readable": False, "error": f"expected one bag folder in runs/, found {len(logs)}"}
     from rosbags.highlevel import AnyReader
     counts: dict = {}
     stamps, anchors = [], []
@@ -241,7 +242,8 @@ def check_log(workdir: Path) -> dict:
     first_50 = s[s < anchors[0][0] - 1e-9] if anchors else s
     k = np.floor(first_50 * 50.0 + 1e-6).astype(np.int64)
     complete = bool(k.size and k[0] == 0 and np.all(np.diff(k) == 1))
-    return {"readable": True, "path": str(logs[0]), "bytes": logs[0].stat().st_size,
+    return {"readable": True, "path": str(logs[0]),
+            "bytes": sum(f.stat().st_size for f in logs[0].glob("*.mcap")),
             "counts": counts, "sample_rate_anchors": anchors,
             "every_due_sample_at_50_per_second": complete,
             "samples_at_50_per_second": int(k.size)}

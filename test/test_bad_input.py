@@ -232,7 +232,7 @@ NODE_CASES = [
     (["-p", "log_path:={dir}"], "exists already"),
     (["-p", "log_path:={good}"], "exists already"),
     (["-p", "log_path:={afile}/x.mcap"], "is not a folder"),
-    (["-p", "u_star:=1e308"], "u_star"), (["-p", "u_star:=7"], "double"),
+    (["-p", "u_star:=1e308"], "u_star"), (["-p", "u_star:=true"], "u_star"),
     (["-p", "r:=0.0"], "r"), (["-p", "mounting:=wing"], "mounting"),
     (["-p", "use_sim_time:=maybe"], "use_sim_time"),
     (["-p", "log_path:="], "parameter override rule"),

@@ -142,7 +142,7 @@ def test_a_model_that_grows_without_bound_is_diverged_not_decayed():
     from harvester_sim.reduction import nrom
     res = find_lco(nrom(3.0, Harvester("plunge", 0.2, 1.0)))
     assert res.status == "diverged" and "model's own" in res.warning
-    live = LiveMarch({**defaults(), "model": "nrom", "u_star": 3.0})
+    live = LiveMarch({**defaults(), "model": "nrom", "u_star": 3.0, "divergence_bound": 100.0})
     live.advance(2000)
     assert live.fault and "model's own" in live.fault and "+0.0729" in live.fault
     assert live.tau == pytest.approx(64.1, abs=0.2)
@@ -251,10 +251,9 @@ def _check_estimate(live, name):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(CHANGES, SEQUENCES)
 def test_no_in_range_sequence_diverges_or_contradicts_itself(start, sequence):
-    """divergence_bound at its largest, 1e6: valid states pass the default 100 (after
-    U* = 20, mounting flap, r = 1000 an aerodynamic lag state reaches 344)."""
-    live = LiveMarch({**defaults(), "divergence_bound": BY_NAME["divergence_bound"].high,
-                      **start})
+    """At the default divergence_bound (valid states stay below it: after U* = 20, mounting
+    flap, r = 1000 an aerodynamic lag state reaches 344)."""
+    live = LiveMarch({**defaults(), **start})
     for changes, steps in sequence:
         live.apply(*live.candidate(changes))
         chunk = live.advance(steps)

@@ -41,7 +41,7 @@ from .markers import SectionMarkers, model_offsets
 from .pacing import Pacer, PieceCost
 from .parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
 from .sampling import Sampler
-from .startup import STARTUP_ERRORS, init, one_line
+from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 TICK = 0.005                # wall seconds between ticks
 TICK_BUDGET = 0.005         # seconds of work per tick (wall; CPU when paced): a request
@@ -68,9 +68,12 @@ class HarvesterNode(Node):
     """Node ``harvester_sim``: topics relative to its namespace, services private."""
 
     def __init__(self, **kwargs):
-        # overrides become parameters first, so that each can be checked by name and type
-        super().__init__("harvester_sim", automatically_declare_parameters_from_overrides=True,
-                         **kwargs)
+        # overrides become parameters first, so that each can be checked by name and type;
+        # rclpy's TimeSource would log, then ignore, a use_sim_time that is not a bool:
+        # _declare_parameters refuses it, in one line
+        with quiet("harvester_sim"):
+            super().__init__("harvester_sim",
+                             automatically_declare_parameters_from_overrides=True, **kwargs)
         self.values = self._declare_parameters()
         self.march = LiveMarch(self.values)
         self.rtf, self.sample_rate = self.values["real_time_factor"], self.values["sample_rate"]
@@ -111,6 +114,10 @@ class HarvesterNode(Node):
         unknown = [name for name in self.get_parameters_by_prefix("") if name not in known]
         if unknown:
             raise ValueError(unknown_parameters(unknown))
+        for name in ROS_PARAMETERS:         # rclpy's own: booleans
+            value = self.get_parameter(name).value
+            if not isinstance(value, bool):
+                raise ValueError(f"parameter {name} must be true or false, got {value!r}")
         values = defaults()
         for spec in PARAMETERS:
             if self.has_parameter(spec.name):        # overridden: declared by its value's type

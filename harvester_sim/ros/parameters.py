@@ -98,7 +98,7 @@ PARAMETERS: tuple[Spec, ...] = (
          "0 = as fast as possible", 0.0, 1000.0),
     Spec("sample_rate", 50.0, "publications per simulated second [Hz] of voltage, power, "
          "joint_states and state", 0.1, 1000.0),
-    Spec("divergence_bound", 100.0, "the march stops with an error when any state exceeds "
+    Spec("divergence_bound", 1e4, "the march stops with an error when any state exceeds "
          "this magnitude or is not finite; ~/reset recovers", 1e-6, 1e6),
     Spec("start_paused", False, "start with the march paused (resume with ~/pause false)",
          read_only=True),

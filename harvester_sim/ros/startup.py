@@ -8,6 +8,7 @@ node is created (parameter overrides of the wrong type, invalid names), each one
 """
 from __future__ import annotations
 
+import contextlib
 import re
 
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -23,20 +24,30 @@ def one_line(exc: BaseException) -> str:
     return _NOISE.sub("", lines[0]).removeprefix("failed to initialize rcl: ")
 
 
+@contextlib.contextmanager
+def quiet(logger: str):
+    """Hold back the log lines of ``logger`` below FATAL inside the block (unless a
+    ``--log-level`` set its level), for errors that are reported once, by the caller."""
+    from rclpy.logging import LoggingSeverity, get_logger_effective_level, set_logger_level
+
+    lower = get_logger_effective_level(logger) < LoggingSeverity.FATAL
+    if lower:
+        set_logger_level(logger, LoggingSeverity.FATAL)
+    try:
+        yield
+    finally:
+        # back to inheriting, unless the block set the level (--log-level rcl:=...)
+        if lower and get_logger_effective_level(logger) == LoggingSeverity.FATAL:
+            set_logger_level(logger, LoggingSeverity.UNSET)
+
+
 def init(args=None, **kwargs) -> None:
     """``rclpy.init(args, **kwargs)``; a bad argument raises ValueError (one line) and
     rcl logs nothing itself."""
     import rclpy
-    from rclpy.logging import LoggingSeverity, get_logger_effective_level, set_logger_level
 
-    quiet = get_logger_effective_level("rcl") < LoggingSeverity.FATAL
-    if quiet:
-        set_logger_level("rcl", LoggingSeverity.FATAL)
-    try:
-        rclpy.init(args=args, **kwargs)
-    except RuntimeError as exc:       # rclpy's RCLError: malformed --ros-args, params file
-        raise ValueError(one_line(exc)) from None
-    finally:
-        # back to inheriting, unless the arguments set rcl's level (--log-level rcl:=...)
-        if quiet and get_logger_effective_level("rcl") == LoggingSeverity.FATAL:
-            set_logger_level("rcl", LoggingSeverity.UNSET)
+    with quiet("rcl"):
+        try:
+            rclpy.init(args=args, **kwargs)
+        except RuntimeError as exc:       # rclpy's RCLError: malformed --ros-args, params file
+            raise ValueError(one_line(exc)) from None
