@@ -13,6 +13,7 @@ from harvester_sim.logs.cdr import serialize
 TEXT = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\0"),
                max_size=12)
 FLOATS = st.lists(st.floats(allow_nan=False), max_size=9)
+FLOAT = st.floats(allow_nan=False, width=32)
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +51,23 @@ def test_parameter_event_bytes(store, node, params):
         string_array_value=strings)) for n, t, b, i, d, s, raw, bools, strings in params]
     msg = ParameterEvent(node=node, new_parameters=values, changed_parameters=values[:1])
     _same_as_rosbags(store, msg, "rcl_interfaces/msg/ParameterEvent")
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(markers=st.lists(st.tuples(TEXT, TEXT, st.lists(st.tuples(FLOAT, FLOAT, FLOAT), max_size=5),
+                                  st.lists(st.tuples(FLOAT, FLOAT, FLOAT, FLOAT), max_size=3)),
+                        max_size=3))
+def test_marker_array_bytes(store, markers):
+    """Sequences of packed messages (Point, ColorRGBA) after strings of any length."""
+    from geometry_msgs.msg import Point
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+    msg = MarkerArray(markers=[Marker(ns=ns, text=text, points=[Point(x=x, y=y, z=z)
+                                                                for x, y, z in points],
+                                      colors=[ColorRGBA(r=r, g=g, b=b, a=a)
+                                              for r, g, b, a in colors])
+                               for ns, text, points, colors in markers])
+    _same_as_rosbags(store, msg, "visualization_msgs/msg/MarkerArray")
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -49,6 +49,23 @@ def _plan(cls) -> tuple:
     return tuple(out)
 
 
+@lru_cache(maxsize=None)
+def _packed(cls) -> tuple[int, int] | None:
+    """(alignment, size) of a message class whose CDR form is a run of primitives, the
+    first the widest and no gap between them wherever it starts on that alignment
+    (geometry_msgs/Point, std_msgs/ColorRGBA, ...): a sequence of them is one block.
+    None for any other class."""
+    align = offset = 0
+    for _, how, _, size in _plan(cls):
+        if how != "one" or size is None:
+            return None
+        align = align or size
+        if size > align or offset % size:
+            return None
+        offset += size
+    return (align, offset) if align and offset % align == 0 else None
+
+
 def _element(offset: int, kind: str, size, value, gaps: list) -> int:
     if size is not None:
         return _align(offset, size, gaps) + size
@@ -70,6 +87,11 @@ def _message(offset: int, msg, gaps: list) -> int:
         if size is not None:                  # contiguous primitives: one alignment
             if len(value):
                 offset = _align(offset, size, gaps) + size * len(value)
+            continue
+        nested = len(value) and not kind.startswith(("string", "wstring"))
+        packed = _packed(type(value[0])) if nested else None
+        if packed is not None:                # contiguous packed messages: the same
+            offset = _align(offset, packed[0], gaps) + packed[1] * len(value)
             continue
         for v in value:
             offset = _element(offset, kind, None, v, gaps)
