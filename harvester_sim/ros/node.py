@@ -250,23 +250,27 @@ class HarvesterNode(Node):
             self.log.write(self.command_subs[name].topic_name, msg,
                            messages.sim_ns(self.march.sim_time))
         came_back = command.timed_out
-        before = (command.refused, command.clamped)
+        refused, clamped = command.refused, command.clamped
         if command.receive(msg.data, time.monotonic()):
-            self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
-        if (command.refused, command.clamped) != before and not any(before):
-            self.get_logger().warn(f"{name}: refused a command that is not finite"
-                                   if command.refused else
-                                   f"{name}: clamped a command beyond {INPUT_LIMITS[name]} = "
-                                   f"{command.limit:g} (further ones are counted on "
-                                   "/diagnostics)")
+            self._hold_commands()
+        if refused == 0 and command.refused:         # the first of each kind, on the terminal
+            self.get_logger().warn(f"{name}: refused a command that is not finite ({msg.data}); "
+                                   "further ones are counted on /diagnostics")
+        if clamped == 0 and command.clamped:
+            self.get_logger().warn(f"{name}: clamped a command beyond {INPUT_LIMITS[name]} = "
+                                   f"{command.limit:g}; further ones are counted on /diagnostics")
         if came_back and not command.timed_out:
             self._publish_diagnostics()
+
+    def _hold_commands(self) -> None:
+        """The march holds the current value of every input from its next step on."""
+        self.march.set_command([self.commands[name].value for name in INPUT_NAMES])
 
     def _expire_commands(self, now: float) -> None:
         """Silent inputs return to 0 (WARN on /diagnostics at once)."""
         expired = [name for name, command in self.commands.items() if command.expire(now)]
         if expired:
-            self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
+            self._hold_commands()
             for name in expired:
                 self.get_logger().warn(f"{name}: no command for {self.commands[name].timeout:g} "
                                        "s (command_timeout): returned to 0")
@@ -304,7 +308,7 @@ class HarvesterNode(Node):
                 for name, command in self.commands.items():
                     command.set_limits(self.values[INPUT_LIMITS[name]],
                                        self.values["command_timeout"])
-                self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
+                self._hold_commands()
             if "real_time_factor" in changes:
                 self.rtf = changes["real_time_factor"]
                 self._rebase(self.rtf)
