@@ -25,8 +25,8 @@ held ``command`` plus, with ``gust_model: dryden``, the node's own turbulence (o
 :class:`~harvester_sim.model.turbulence.DrydenGenerator` per output step, at the step dt
 in tau), each held over its output step and all its sub-steps (zero-order hold); every
 model gets the same u through its own B. A change of a gust_* parameter starts the
-sequence of ``gust_seed`` afresh; a change of dt continues the same realisation at the new
-step; U* does not enter (the turbulence is generated in tau, its intensity is per U).
+sequence of ``gust_seed`` afresh; a change of dt continues from the filter state and the
+random stream at the new step; U* does not enter (the turbulence is generated in tau, its intensity is per U).
 ``records`` receives a :class:`Record` wherever what the march applies changes (the held
 command, the sub-steps of a model), on every change of the configuration and on every
 reset: with the logged configuration these repeat the march exactly
