@@ -114,6 +114,9 @@ CLI_CASES = [
     ("compare {empty_states}", "positions of a full state"),
     ("compare {voltage}", "no /state"),
     ("replay {missing}", "cannot read"), ("replay {noise}", "not a readable MCAP file"),
+    ("resimulate {missing}", "cannot read"), ("resimulate {noise}", "not a readable MCAP file"),
+    ("resimulate {good}", "no /inputs topic"), ("resimulate {good} --tolerance -1", "--tolerance"),
+    ("resimulate {good} --tolerance nan", "--tolerance"),
     # replay options
     ("replay {good} --rate inf", "--rate"), ("replay {good} --rate -1", "--rate"),
     ("replay {good} --rate nan", "--rate"), ("replay {good} --clock inf", "--clock"),

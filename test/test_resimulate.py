@@ -16,7 +16,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from _cli import as_command, in_process
+from _cli import as_command
 from ros_harness import probe, start  # noqa: F401 (fixtures)
 from harvester_sim.ros.live import LiveMarch
 from harvester_sim.ros.parameters import defaults
@@ -118,15 +118,6 @@ def test_turbulence_continues_across_a_change_of_dt():
     again = LiveMarch({**defaults(), "gust_model": "dryden", "gust_seed": 4, "dt": 0.025,
                        "gust_intensity": 0.02})
     assert np.array_equal(live._inputs(3)[0][:, 0], again._inputs(3)[0][:, 0])
-
-
-def test_a_log_without_input_records_is_refused(tmp_path, capsys):
-    pytest.importorskip("rclpy")
-    from _runlog import write_run_log
-    path = tmp_path / "old.mcap"
-    write_run_log(path, [(7.0, 200)], models=("nfom",))
-    code, out, err = in_process(capsys, "resimulate", path)
-    assert code == 2 and "no /inputs topic" in err, (code, out, err)
 
 
 @pytest.mark.ros

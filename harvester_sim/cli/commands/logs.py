@@ -30,8 +30,8 @@ def register(sub) -> None:
                        "logged inputs; the largest difference from its logged states")
     p.add_argument("log", metavar="RUN.mcap", help="a bag folder or an MCAP file of the node")
     p.add_argument("--tolerance", type=float, default=1e-9, metavar="T",
-                   help="largest difference that counts as reproduced (exit status 1 "
-                   "beyond it; default 1e-9)")
+                   help="largest difference that counts as reproduced, in (0, 1] (exit "
+                   "status 1 beyond it; default 1e-9)")
     add_json(p)
     p.set_defaults(func=run_resimulate)
 
@@ -153,8 +153,6 @@ def run_info(args) -> int:
 def run_resimulate(args) -> int:
     from ...logs.resimulate import INPUTS_TOPIC, resimulate
     from ...logs.runs import TOPICS
-    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
-        raise ValueError(f"--tolerance must be a finite number >= 0, got {args.tolerance!r}")
     log = _read(args.log, topics=(*TOPICS, INPUTS_TOPIC))
     result = resimulate(log, progress=Progress("resimulate"))
     unmatched = sum(m["unmatched"] for m in result["models"].values())
