@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.signal import welch
 
@@ -92,6 +92,7 @@ def test_generated_sequence_matches_the_spectrum_and_variance():
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2 ** 32), dt=st.floats(0.001, 5.0), length=st.floats(0.1, 1000.0),
        chunks=st.lists(st.integers(0, 300), min_size=1, max_size=12))
+@example(seed=0, dt=0.75, length=0.5, chunks=[1, 1])    # chunks of one step
 def test_chunks_join_bit_for_bit(seed, dt, length, chunks):
     d = Dryden(0.02, length)
     whole = d.generator(dt, seed).sample(sum(chunks))

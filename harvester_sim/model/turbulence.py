@@ -128,7 +128,10 @@ class DrydenGenerator:
         if isinstance(n, bool) or int(n) != n or n < 0:
             raise ValueError(f"n must be an integer >= 0, got {n!r}")
         n = int(n)
-        e = self._rng.standard_normal((n, 2)) @ self._noise.T
+        z = self._rng.standard_normal((n, 2))
+        # elementwise (not a matrix product, whose kernel and rounding depend on n)
+        (l00, _), (l10, l11) = self._noise
+        e = np.stack([l00 * z[:, 0], l10 * z[:, 0] + l11 * z[:, 1]], axis=1)
         # x1[k+1] = a x1[k] + e1[k], x2[k+1] = a x2[k] + a dt x1[k] + e2[k]; each an
         # lfilter whose internal state is exactly the filter state, so chunks join bitwise
         a = self._decay
