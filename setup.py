@@ -32,6 +32,7 @@ setup(
             # `ros2 run harvester_sim sim` (installed under lib/harvester_sim by colcon)
             "sim = harvester_sim.ros.node:main",
             "mppt = harvester_sim.ros.mppt:main",    # `ros2 run harvester_sim mppt`
+            "flap_damper = harvester_sim.ros.flap_damper:main",  # `ros2 run harvester_sim flap_damper`
         ],
     },
 )

@@ -1,0 +1,226 @@
+"""The ``flap_damper`` node: static feedback from one joint state to the flap hinge moment.
+
+``ros2 run harvester_sim flap_damper`` starts node ``harvester_flap_damper``. On every
+sample the harvester publishes on ``joint_states`` it publishes one command
+u_delta = -``gain`` y on ``flap_moment`` (std_msgs/Float64), y the ``state`` of that
+sample (:class:`~harvester_sim.ros.flap_law.FlapLaw`), clamped to +-``max_flap_moment``;
+so it commands at the harvester's sample rate, and the harvester holds each command from
+its next step until the next one lands. Topics, relative to this node's namespace:
+
+* ``<target>/joint_states`` in, for a harvester that marches one model, or
+  ``<target>/<model>/joint_states`` (``model`` nfom or nrom) for one that marches both;
+* ``<target>/flap_moment`` out (one command drives every model the harvester marches);
+* a ``harvester_flap_damper: feedback`` status on ``/diagnostics`` once a second.
+
+The default law, u_delta = +0.2666 xi (plunge feedback), is the single-state gain that
+raises the closed-loop stability boundary of the default harvester (plunge, chi = 0.2,
+r = 1) most at 50 samples/s with a sample of latency: from U* = 6.3069 to 6.8947
+(README, "flap_damper"). ``enabled`` false releases the flap (one zero command) and
+stops commanding.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              InvalidTopicNameException)
+from rclpy.executors import ExternalShutdownException
+from rclpy.expand_topic_name import expand_topic_name
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.validate_full_topic_name import validate_full_topic_name
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from . import messages
+from .flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
+from .parameters import Spec, descriptor, integers_as_doubles
+from .startup import init
+
+DEFAULT_STATE, DEFAULT_GAIN = "xi", -0.2666
+PARAMETERS = (
+    Spec("state", DEFAULT_STATE, "fed-back state y of joint_states: positions xi, alpha, "
+         "delta (plunge, pitch, flap) or their tau-rates xi_dot, alpha_dot, delta_dot",
+         choices=tuple(FEEDBACK_STATES)),
+    Spec("gain", DEFAULT_GAIN, "K of u_delta = -K y (y per unit tau for a rate); the default "
+         "on xi raises the default harvester's closed-loop stability boundary most",
+         -MAX_GAIN, MAX_GAIN),
+    Spec("max_flap_moment", 0.1, "largest |u_delta| commanded (hinge moment / flap hinge "
+         "stiffness); beyond it the command is clamped and counted", 0.0, MAX_FLAP_MOMENT),
+    Spec("enabled", True, "command the flap; false releases it (one zero command) and stops "
+         "commanding"),
+    Spec("target", "", "namespace of the harvester's topics; a relative name resolves in this "
+         "node's namespace", read_only=True, constraints="a namespace (/wing1), or empty"),
+    Spec("model", "", "which model's joint_states to read when the harvester marches both: "
+         "nfom or nrom (its nfom/ or nrom/ topics); empty when it marches one",
+         choices=("", "nfom", "nrom"), read_only=True),
+)
+BY_NAME = {spec.name: spec for spec in PARAMETERS}
+LAW_KEYS = ("state", "gain", "max_flap_moment")
+DOUBLES = tuple(spec.name for spec in PARAMETERS if type(spec.default) is float)
+DIAGNOSTICS_PERIOD = 1.0    # wall seconds
+SILENT_AFTER = 2.0          # wall seconds without a sample before the status warns
+QOS = QoSProfile(depth=10)  # reliable, as the harvester's samples and its command inputs
+
+
+class FlapDamperNode(Node):
+    """Node ``harvester_flap_damper``: u_delta = -K y on every sample of joint_states."""
+
+    def __init__(self, **kwargs):
+        super().__init__("harvester_flap_damper", **kwargs)
+        self.values = self._declare_parameters()
+        self.law = _law(self.values)
+        self.enabled = self.values["enabled"]
+        base = self.values["target"].rstrip("/")
+        model = self.values["model"]
+        self.samples_topic = self._resolve("/".join(filter(None, (base, model, "joint_states"))))
+        self.command_topic = self._resolve("/".join(filter(None, (base, "flap_moment"))))
+        self.samples = self.commands = self.clamped = self.rejected = 0
+        self.last_y = self.last_u = self.last_stamp = None
+        self.last_wall = None
+        self.problem: str | None = None
+        self._warned = False
+
+        self.command_pub = self.create_publisher(Float64, self.command_topic, QOS)
+        self.create_subscription(JointState, self.samples_topic, self._on_sample, QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.add_pre_set_parameters_callback(lambda params: integers_as_doubles(params, DOUBLES))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
+        self.get_logger().info(f"feedback {self.describe()}: samples from {self.samples_topic}, "
+                               f"commands on {self.command_topic}"
+                               f"{'' if self.enabled else ' (disabled)'}")
+
+    def describe(self) -> str:
+        law = self.law
+        return (f"u_delta = -({law.gain:g}) {law.state}, |u_delta| <= "
+                f"{law.max_flap_moment:g}")
+
+    # -- set-up ------------------------------------------------------------------
+    def _declare_parameters(self) -> dict:
+        values = {}
+        for spec in PARAMETERS:
+            try:
+                self.declare_parameter(spec.name, spec.default, descriptor(spec))
+            except InvalidParameterTypeException as exc:
+                raise ValueError(f"parameter {spec.name}: {exc} (write doubles as 0.5)") from None
+            except InvalidParameterValueException as exc:
+                raise ValueError(f"parameter {spec.name}: {exc}") from None
+            value = self.get_parameter(spec.name).value
+            reason = spec.check(value)
+            if reason:
+                raise ValueError(reason)
+            values[spec.name] = value
+        _law(values)                                    # max_flap_moment 0 is refused here
+        return values
+
+    def _resolve(self, topic: str) -> str:
+        try:
+            name = expand_topic_name(topic, self.get_name(), self.get_namespace())
+            validate_full_topic_name(name)
+        except (InvalidTopicNameException, ValueError) as exc:
+            raise ValueError(f"target {self.values['target']!r} gives no valid topic "
+                             f"{topic!r}: {exc}") from None
+        return name
+
+    # -- the loop: a sample in, a command out ------------------------------------
+    def _on_sample(self, msg: JointState) -> None:
+        self.samples += 1
+        self.last_wall = time.monotonic()
+        law = self.law
+        try:
+            y = law.read(msg.name, msg.position, msg.velocity)
+            u, clamped = law.command(y)
+        except ValueError as exc:
+            self.rejected += 1
+            self.problem = f"sample refused: {exc}"
+            if not self._warned:                        # once; the count is on /diagnostics
+                self._warned = True
+                self.get_logger().warn(f"{self.problem} (further ones are counted)")
+            return
+        self.problem = None
+        self.last_y, self.last_u = y, u
+        self.last_stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if not self.enabled:
+            return
+        self.clamped += clamped
+        self.commands += 1
+        self.command_pub.publish(messages.float64(u))
+
+    # -- parameters and diagnostics ----------------------------------------------
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        for name, value in changes.items():
+            reason = BY_NAME[name].check(value) if name in BY_NAME else None
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        values = {**self.values, **changes}
+        try:
+            law = _law(values)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.values, self.law = values, law
+        if changes.get("enabled", self.enabled) != self.enabled:
+            self.enabled = values["enabled"]
+            if not self.enabled:
+                self.command_pub.publish(messages.float64(0.0))     # release the flap
+        if any(k in changes for k in LAW_KEYS):
+            self.get_logger().info(f"feedback {self.describe()}")
+        return SetParametersResult(successful=True)
+
+    def status(self) -> tuple[str, str]:
+        """(level, text) of the feedback status."""
+        if self.problem:
+            return "warn", self.problem
+        silent = self.last_wall is None or time.monotonic() - self.last_wall > SILENT_AFTER
+        if silent:
+            return "warn", f"no samples on {self.samples_topic}"
+        if not self.enabled:
+            return "ok", "disabled"
+        return "ok", self.describe()
+
+    def _publish_diagnostics(self) -> None:
+        level, text = self.status()
+        values = {"state": self.law.state, "gain": self.law.gain,
+                  "max_flap_moment": self.law.max_flap_moment, "enabled": self.enabled,
+                  "samples_topic": self.samples_topic, "command_topic": self.command_topic,
+                  "samples": self.samples, "commands": self.commands, "clamped": self.clamped,
+                  "rejected": self.rejected, "y": self.last_y, "u_delta": self.last_u,
+                  "sample_time": self.last_stamp}
+        values = {k: v for k, v in values.items() if v is not None}
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.diag_pub.publish(messages.diagnostics([messages.status(
+            "harvester_flap_damper: feedback", level, text, values,
+            self.get_fully_qualified_name())], now))
+
+
+def _law(values: dict) -> FlapLaw:
+    return FlapLaw(values["state"], values["gain"], values["max_flap_moment"])
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``flap_damper`` (``ros2 run harvester_sim flap_damper``): exit status
+    0 after SIGINT/SIGTERM, 2 on a bad configuration."""
+    try:
+        init(args)
+    except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
+        print(f"flap_damper: error: {exc}", file=sys.stderr)
+        return 2
+    node = None
+    try:
+        node = FlapDamperNode()
+        rclpy.spin(node)
+    except ValueError as exc:
+        print(f"flap_damper: error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
