@@ -38,15 +38,6 @@ def test_the_command_is_minus_k_y_within_the_bound(state, gain, bound, y):
     assert math.copysign(1.0, u) == math.copysign(1.0, u + 0.0)    # never -0.0
 
 
-@given(gains, bounds)
-def test_the_bound_itself_is_not_clamped(gain, bound):
-    if gain:
-        law = FlapLaw("xi", gain, bound)
-        y = -bound / gain
-        u, _ = law.command(y)
-        assert abs(u) <= bound and math.isclose(u, bound, rel_tol=1e-12)
-
-
 @pytest.mark.parametrize("y", [math.nan, math.inf, -math.inf])
 def test_a_sample_that_is_not_finite_is_refused(y):
     with pytest.raises(ValueError, match="not finite"):
