@@ -18,7 +18,7 @@ from ros_harness import NodeProcess, Probe, latest_status, values
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
@@ -202,3 +202,165 @@ def test_sigterm_stops_it_cleanly(ros_env, tmp_path):
     proc = NodeProcess(ros_env, {}, tmp_path, executable=DAMPER)
     wait_for(proc, "feedback u_delta")
     assert proc.stop(signal.SIGTERM) == 0, proc.output
+
+
+# -- the acceptance: the loop closed through DDS around the live harvester ---------------
+
+K_BEST = PARAMETERS[1].default             # on xi, the node's default law
+SAMPLE_RATE, OMEGA_ALPHA = 50.0, 10.0      # the sim node's defaults
+SPAN = 1500.0                              # tau of each live phase (~22 wall s at U* ~ 6.9)
+WINDOW = 200.0                             # tau over which an amplitude is read
+
+
+@pytest.fixture(scope="module")
+def prediction():
+    """The library's answers for the default harvester and the default law."""
+    from harvester_sim.linear.closed_loop import FlapFeedback, closed_loop_flutter
+    from harvester_sim.march import find_lco
+    from harvester_sim.model import nfom
+    from harvester_sim.ros.flap_law import FlapLaw, march_loop
+
+    law = FlapFeedback({"xi": K_BEST}, SAMPLE_RATE, 1.0, OMEGA_ALPHA)
+    boundary = closed_loop_flutter(nfom, law, 6.0, 8.0)
+    below, above = boundary.u_star - 0.1, boundary.u_star + 0.1
+    static = march_loop(nfom(above), FlapLaw("xi", K_BEST), 4000.0).x[-1]
+    return {"u_star_f": boundary.u_star, "omega_f": boundary.omega, "below": below,
+            "above": above, "open_lco_below": find_lco(nfom(below)),
+            "open_lco_7": find_lco(nfom(7.0)), "static_alpha_above": float(static[1])}
+
+
+def tau_alpha(states, t0=-math.inf, t1=math.inf):
+    """(tau, alpha) of the recorded /state samples with t0 <= tau < t1."""
+    import numpy as np
+    got = np.array([(m.effort[0], m.position[1]) for _, m in states])
+    return got[(got[:, 0] >= t0) & (got[:, 0] < t1)].T
+
+
+def amplitude(states, t0, t1):
+    return float(abs(tau_alpha(states, t0, t1)[1]).max())
+
+
+def until_tau(probe, states, tau, wall):
+    probe.spin_until(lambda: states and states[-1][1].effort[0] >= tau, wall, f"tau {tau:.0f}")
+
+
+def delays(states, inputs, u_star, since):
+    """Latency of the loop in samples: for each sample since tau ``since``, from its tau to
+    the tau from which the harvester applied the command computed from it (found on
+    /inputs by its value, which the probe recomputes with the damper's law)."""
+    from harvester_sim.ros.flap_law import FlapLaw
+    law = FlapLaw("xi", K_BEST)
+    applied = {}
+    for _, m in inputs:
+        record = dict(zip(m.name, m.position))
+        applied.setdefault(record["flap_moment"], m.effort[0])
+    period = u_star * OMEGA_ALPHA / SAMPLE_RATE
+    out = []
+    for _, m in states:
+        tau = m.effort[0]
+        u = law.command(m.position[0])[0]
+        if tau >= since and u in applied and applied[u] >= tau:
+            out.append((applied[u] - tau) / period)
+    return out
+
+
+@pytest.mark.slow
+def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction):
+    """Real time (the latency of the loop is then a fraction of a sample, as the analysis
+    assumes at most one): below the predicted closed-loop boundary the pitch motion
+    decays with the damper; above it, it grows, onto the static deflection the cubic spring
+    holds (the boundary is a divergence); at U* = 7 the damper leaves no power to harvest.
+    Then the same harvester without the damper, as fast as possible: it grows to the
+    open-loop limit cycle below the boundary and harvests the open-loop power at 7."""
+    import numpy as np
+    from std_srvs.srv import SetBool, Trigger
+
+    p = prediction
+    states = probe.record(JointState, "/state", depth=10000)
+    inputs = probe.record(JointState, "/inputs", depth=10000)
+    power = probe.record(Float64, "/power", depth=10000)
+    sim = nodes({"u_star": p["below"], "start_paused": True, "log_path": ""},
+                executable=None, ready="marching")
+    damper = nodes({})
+    graph = probe.node
+    probe.spin_until(lambda: graph.count_publishers("/state") and graph.count_publishers(
+        "/inputs") and graph.count_subscribers("/joint_states"), 10.0, "the loop's topics")
+    probe.spin_for(0.5)
+    assert probe.call(SetBool, "/harvester_sim/pause", SetBool.Request(data=False)).success
+    wall = time.monotonic()
+
+    until_tau(probe, states, SPAN, 60.0)
+    first, last = amplitude(states, 0, WINDOW), amplitude(states, SPAN - WINDOW, SPAN)
+    d = delays(states, inputs, p["below"], 0.0)
+    assert len(d) > 0.9 * SPAN / (p["below"] * OMEGA_ALPHA / SAMPLE_RATE)
+    linear = {delay: _slowest(p["below"], delay) for delay in (0.0, float(np.mean(d)), 1.0)}
+    starts = np.arange(WINDOW, SPAN - WINDOW, WINDOW)
+    rate = np.polyfit(starts, np.log([amplitude(states, t, t + WINDOW) for t in starts]), 1)[0]
+    print(f"\nU*_F = {p['u_star_f']:.6f}; at U* = {p['below']:.6f} with the damper: |alpha| "
+          f"{np.degrees(first):.4f} -> {np.degrees(last):.5f} deg over {SPAN:g} tau, decay rate "
+          f"{rate:.5f}/tau (linear loop: {linear[0.0]:.5f} at no delay, {linear[float(np.mean(d))]:.5f} "
+          f"at the mean delay, {linear[1.0]:.5f} at one sample); delay "
+          f"{np.mean(d):.3f} samples (min {min(d):.3f}, max {max(d):.3f}, "
+          f"{np.mean(np.array(d) > 1.0) * 100:.2f} % over one); {time.monotonic() - wall:.1f} "
+          f"wall s")
+    assert np.percentile(d, 95) <= 1.0, d           # the analysis allows one sample
+    assert last < 0.2 * first
+    assert linear[0.0] * 1.05 <= rate <= linear[1.0]  # between no delay and one sample
+
+    # above the boundary: from the initial condition again
+    client = probe.parameters()
+    assert all(r.successful for r in probe.set(client, u_star=p["above"]))
+    reset = probe.call(Trigger, "/harvester_sim/reset", Trigger.Request())
+    assert reset.success
+    t_reset = probe.spin_until(lambda: next((m.effort[0] for _, m in inputs
+                                             if dict(zip(m.name, m.position))["reset"]), None),
+                               10.0, "the reset on /inputs")
+    until_tau(probe, states, t_reset + SPAN, 60.0)
+    start_amp = amplitude(states, t_reset, t_reset + WINDOW)
+    tau, alpha = tau_alpha(states, t_reset + SPAN - WINDOW, t_reset + SPAN)
+    print(f"at U* = {p['above']:.6f} with the damper: |alpha| {np.degrees(start_amp):.4f} -> "
+          f"{np.degrees(abs(alpha).max()):.4f} deg, settling on {np.degrees(alpha[-1]):.5f} deg "
+          f"(predicted static deflection {np.degrees(p['static_alpha_above']):.5f} deg), "
+          f"peak-to-peak {np.degrees(np.ptp(alpha)):.2e} deg in the last {WINDOW:g} tau")
+    assert abs(alpha).max() > 10 * start_amp
+    assert alpha[-1] == pytest.approx(p["static_alpha_above"], rel=0.01)
+
+    # U* = 7: what the damper leaves to harvest
+    assert all(r.successful for r in probe.set(client, u_star=7.0))
+    n = len(power)
+    probe.spin_for(500.0 / (7.0 * OMEGA_ALPHA))
+    damped_power = float(np.mean([m.data for _, m in power[n + len(power[n:]) // 3:]]))
+    assert sim.stop() == 0 and damper.stop() == 0
+
+    # without the damper, as fast as possible (no loop, so no latency to respect)
+    lco = probe.record(DiagnosticStatus, "/lco")
+    states.clear()
+    nodes({"u_star": p["below"], "real_time_factor": 0.0, "log_path": ""}, executable=None,
+          ready="marching")
+    open_below = _settled(probe, lco, p["below"])
+    growth = amplitude(states, 0, WINDOW)
+    assert all(r.successful for r in probe.set(probe.parameters(), u_star=7.0))
+    open_7 = _settled(probe, lco, 7.0)
+    print(f"without: at U* = {p['below']:.6f} |alpha| {np.degrees(growth):.4f} deg -> LCO "
+          f"{float(open_below['alpha_deg']):.4f} deg (offline {p['open_lco_below'].alpha_deg:.4f});"
+          f" at U* = 7 mean power {float(open_7['mean_power']):.4e} (offline "
+          f"{p['open_lco_7'].mean_power:.4e}), with the damper {damped_power:.3e}")
+    assert float(open_below["alpha_deg"]) == pytest.approx(p["open_lco_below"].alpha_deg, rel=2e-3)
+    assert float(open_7["mean_power"]) == pytest.approx(p["open_lco_7"].mean_power, rel=5e-3)
+    assert damped_power < 1e-3 * float(open_7["mean_power"])
+
+
+def _slowest(u_star, delay):
+    """Largest real part of the linear loop's spectrum (the default law, ``delay``)."""
+    from harvester_sim.linear.closed_loop import FlapFeedback
+    from harvester_sim.model import nfom
+    law = FlapFeedback({"xi": K_BEST}, SAMPLE_RATE, delay, OMEGA_ALPHA)
+    return float(law.spectrum(nfom(u_star)).real.max())
+
+
+def _settled(probe, lco, u_star, timeout=60.0):
+    """The first settled estimate of the harvester at ``u_star``."""
+    return probe.spin_until(lambda: next((v for _, m in reversed(lco) if (v := values(m))
+                                          and float(v["u_star"]) == u_star
+                                          and v["settled"] == "true"), None),
+                            timeout, f"a settled cycle at U* = {u_star}")

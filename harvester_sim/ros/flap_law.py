@@ -107,13 +107,13 @@ def march_loop(system, law: FlapLaw | None, tau: float, *, sample_rate: float = 
 
     Samples are the first steps at or after the instants k / ``sample_rate`` simulated
     seconds (tau = U* ``omega_alpha`` t); the command from a sample is held from the step
-    nearest to ``delay`` samples after it (at least one step later: the node applies a
-    command from the step after it arrives) until the next one lands. ``x0``: system
-    coordinates, default the paper's initial condition.
+    nearest to ``delay`` samples after it until the next one lands (0: over the step that
+    starts at the sample, as the node does when the command arrives before its next step
+    is due). ``x0``: system coordinates, default the paper's initial condition.
     """
     u_star = system.case.u_star
     period = u_star * omega_alpha / sample_rate / dt        # steps per sample
-    lag = max(1, round(delay * period))
+    lag = round(delay * period)
     n = int(round(tau / dt))
     x = initial_state(system) if x0 is None else np.asarray(x0, dtype=float)
     row = np.zeros(system.inputs)
