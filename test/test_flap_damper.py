@@ -4,6 +4,7 @@ process. First the damper alone, fed samples by the probe: one command per sampl
 arithmetic, clamping, refusals, parameters, namespaces, exits."""
 from __future__ import annotations
 
+import json
 import math
 import signal
 import subprocess
@@ -265,13 +266,14 @@ def delays(states, inputs, u_star, since):
 
 
 @pytest.mark.slow
-def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction):
+def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_path):
     """Real time (the latency of the loop is then a fraction of a sample, as the analysis
     assumes at most one): below the predicted closed-loop boundary the pitch motion
     decays with the damper; above it, it grows, onto the static deflection the cubic spring
     holds (the boundary is a divergence); at U* = 7 the damper leaves no power to harvest.
     Then the same harvester without the damper, as fast as possible: it grows to the
-    open-loop limit cycle below the boundary and harvests the open-loop power at 7."""
+    open-loop limit cycle below the boundary and harvests the open-loop power at 7. The
+    damped run's log, commands included, is marched again offline to rounding."""
     import numpy as np
     from std_srvs.srv import SetBool, Trigger
 
@@ -279,7 +281,8 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction):
     states = probe.record(JointState, "/state", depth=10000)
     inputs = probe.record(JointState, "/inputs", depth=10000)
     power = probe.record(Float64, "/power", depth=10000)
-    sim = nodes({"u_star": p["below"], "start_paused": True, "log_path": ""},
+    log = tmp_path / "damped.mcap"
+    sim = nodes({"u_star": p["below"], "start_paused": True, "log_path": str(log)},
                 executable=None, ready="marching")
     damper = nodes({})
     graph = probe.node
@@ -331,6 +334,10 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction):
     probe.spin_for(500.0 / (7.0 * OMEGA_ALPHA))
     damped_power = float(np.mean([m.data for _, m in power[n + len(power[n:]) // 3:]]))
     assert sim.stop() == 0 and damper.stop() == 0
+    replay = subprocess.run([str(Path(sys.prefix) / "bin" / "harvester-sim"), "resimulate",
+                             str(log), "--json"], capture_output=True, text=True, timeout=120)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    replayed = json.loads(replay.stdout)
 
     # without the damper, as fast as possible (no loop, so no latency to respect)
     lco = probe.record(DiagnosticStatus, "/lco")
@@ -344,7 +351,8 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction):
     print(f"without: at U* = {p['below']:.6f} |alpha| {np.degrees(growth):.4f} deg -> LCO "
           f"{float(open_below['alpha_deg']):.4f} deg (offline {p['open_lco_below'].alpha_deg:.4f});"
           f" at U* = 7 mean power {float(open_7['mean_power']):.4e} (offline "
-          f"{p['open_lco_7'].mean_power:.4e}), with the damper {damped_power:.3e}")
+          f"{p['open_lco_7'].mean_power:.4e}), with the damper {damped_power:.3e}; the damped "
+          f"log marched again: max |diff| {replayed['max_abs_diff']:.2e}")
     assert float(open_below["alpha_deg"]) == pytest.approx(p["open_lco_below"].alpha_deg, rel=2e-3)
     assert float(open_7["mean_power"]) == pytest.approx(p["open_lco_7"].mean_power, rel=5e-3)
     assert damped_power < 1e-3 * float(open_7["mean_power"])
