@@ -120,8 +120,9 @@ def test_layout_in_the_ament_index(workspace):
     install = ws / "install" / "harvester_sim"
     assert prefix == install and module.is_relative_to(install)
     assert (share / "package.xml").is_file() and (share / "config" / "harvester_sim.yaml").is_file()
-    sim = install / "lib" / "harvester_sim" / "sim"
-    assert sim.is_file() and sim.stat().st_mode & 0o111           # what `ros2 run` executes
+    for name in ("sim", "mppt", "flap_damper"):                   # what `ros2 run` executes
+        program = install / "lib" / "harvester_sim" / name
+        assert program.is_file() and program.stat().st_mode & 0o111, name
 
 
 def test_the_installed_sim_runs_and_logs_with_only_the_declared_dependencies(
