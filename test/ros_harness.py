@@ -46,16 +46,19 @@ class NodeProcess:
     def output(self) -> str:
         return "".join(self.lines)
 
+    def wait_for(self, text: str, timeout: float = 30.0) -> None:
+        """Until a line of the output contains ``text`` (or the process exits)."""
+        deadline = time.monotonic() + timeout
+        while not any(text in line for line in self.lines):
+            if self.proc.poll() is not None:
+                raise AssertionError(f"exited with {self.proc.returncode}:\n{self.output}")
+            if time.monotonic() > deadline:
+                raise AssertionError(f"no {text!r} after {timeout} s:\n{self.output}")
+            time.sleep(0.05)
+
     def wait_started(self, timeout: float = 30.0) -> None:
         """Until the node says it is marching (or fails)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if any("marching" in line for line in self.lines):
-                return
-            if self.proc.poll() is not None:
-                raise AssertionError(f"node exited with {self.proc.returncode}:\n{self.output}")
-            time.sleep(0.05)
-        raise AssertionError(f"node did not start in {timeout} s:\n{self.output}")
+        self.wait_for("marching", timeout)
 
     def stop(self, sig=signal.SIGINT, timeout: float = 15.0) -> int:
         if self.proc.poll() is None:
@@ -155,6 +158,18 @@ class Probe:
         rclpy.shutdown(context=self.context)
 
 
+def check_descriptors(probe, client, specs) -> list:
+    """The node's descriptors of ``specs`` (a Spec table) carry their descriptions,
+    read-only flags and ranges; returns them."""
+    described = probe.wait_future(client.describe_parameters([s.name for s in specs])).descriptors
+    for spec, desc in zip(specs, described):
+        assert desc.description == spec.description and desc.read_only == spec.read_only
+        if spec.low is not None:
+            (span,) = desc.floating_point_range
+            assert (span.from_value, span.to_value) == (spec.low, spec.high)
+    return described
+
+
 def values(status) -> dict:
     """KeyValues of a DiagnosticStatus as a dict of str."""
     return {kv.key: kv.value for kv in status.values}
@@ -223,6 +238,23 @@ def start(ros_env, tmp_path):
     yield _start
     for proc in procs:
         proc.stop(timeout=10.0)
+
+
+@pytest.fixture
+def nodes(ros_env, tmp_path):
+    """nodes(params, executable=None, ready="marching", extra=()) -> NodeProcess, once its
+    output shows ``ready``; every process is stopped (SIGINT) at teardown, and must exit
+    with 0."""
+    procs = []
+
+    def _start(params, executable=None, ready="marching", extra=()):
+        proc = NodeProcess(ros_env, params, tmp_path, executable=executable, extra=extra)
+        procs.append(proc)
+        proc.wait_for(ready)
+        return proc
+    yield _start
+    codes = [(p.stop(), p.output) for p in reversed(procs)]
+    assert all(code == 0 for code, _ in codes), codes
 
 
 @pytest.fixture

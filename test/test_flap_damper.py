@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import NodeProcess, Probe, latest_status, values
+from ros_harness import (NodeProcess, check_descriptors, latest_status, nodes,  # noqa: F401
+                         probe, values)                              # (fixtures)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -29,37 +30,8 @@ DAMPER = Path(sys.prefix) / "bin" / "flap_damper"
 JOINTS = ["plunge", "pitch", "flap"]
 
 
-def wait_for(proc: NodeProcess, text: str, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not any(text in line for line in proc.lines):
-        if proc.proc.poll() is not None:
-            raise AssertionError(f"exited with {proc.proc.returncode}:\n{proc.output}")
-        if time.monotonic() > deadline:
-            raise AssertionError(f"no {text!r} after {timeout} s:\n{proc.output}")
-        time.sleep(0.05)
-
-
-@pytest.fixture
-def nodes(ros_env, tmp_path):
-    """start(params, executable=DAMPER, ready=..., extra=()) -> NodeProcess; every process
-    is stopped (SIGINT) at teardown, and must exit with 0."""
-    procs = []
-
-    def start(params, executable=DAMPER, ready="feedback u_delta", extra=()):
-        proc = NodeProcess(ros_env, params, tmp_path, executable=executable, extra=extra)
-        procs.append(proc)
-        wait_for(proc, ready)
-        return proc
-    yield start
-    codes = [(p.stop(), p.output) for p in reversed(procs)]
-    assert all(code == 0 for code, _ in codes), codes
-
-
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
+def start_damper(nodes, params=None, ready="feedback u_delta", extra=()):
+    return nodes(params or {}, executable=DAMPER, ready=ready, extra=extra)
 
 
 def feeder(probe, topic="/joint_states"):
@@ -95,7 +67,7 @@ def damper_status(diagnostics):
 def test_one_command_per_sample_minus_k_y_clamped(nodes, probe):
     commands = probe.record(Float64, "/flap_moment")
     diagnostics = probe.record(DiagnosticArray, "/diagnostics")
-    damper = nodes({"state": "alpha_dot", "gain": -6.05})
+    damper = start_damper(nodes, {"state": "alpha_dot", "gain": -6.05})
     assert "u_delta = -(-6.05) alpha_dot, |u_delta| <= 0.1" in damper.output
     assert "samples from /joint_states, commands on /flap_moment" in damper.output
     pub = feeder(probe)
@@ -126,7 +98,7 @@ def test_one_command_per_sample_minus_k_y_clamped(nodes, probe):
 
 def test_parameters_change_the_law_and_enabled_releases_the_flap(nodes, probe):
     commands = probe.record(Float64, "/flap_moment")
-    nodes({})
+    start_damper(nodes)
     pub = feeder(probe)
     client = probe.parameters("/harvester_flap_damper")
     y = [0.05, 0.01, 0.002]
@@ -151,15 +123,9 @@ def test_parameters_change_the_law_and_enabled_releases_the_flap(nodes, probe):
 
 
 def test_descriptors_and_refusals(nodes, probe):
-    nodes({})
+    start_damper(nodes)
     client = probe.parameters("/harvester_flap_damper")
-    names = [spec.name for spec in PARAMETERS]
-    described = probe.wait_future(client.describe_parameters(names)).descriptors
-    for spec, desc in zip(PARAMETERS, described):
-        assert desc.description == spec.description and desc.read_only == spec.read_only
-        if spec.low is not None:
-            (span,) = desc.floating_point_range
-            assert (span.from_value, span.to_value) == (spec.low, spec.high)
+    described = check_descriptors(probe, client, PARAMETERS)
     assert "xi, alpha, delta, xi_dot, alpha_dot, delta_dot" in described[0].additional_constraints
 
     refused = {"state": ("v", "state must be one of"), "gain": (2000.0, ""),
@@ -178,12 +144,12 @@ def test_descriptors_and_refusals(nodes, probe):
 def test_namespaces_pick_the_topics(nodes, probe):
     """In /wing1, for a harvester marching both models, fed by its NROM."""
     commands = probe.record(Float64, "/wing1/flap_moment")
-    damper = nodes({"model": "nrom"}, extra=["-r", "__ns:=/wing1"])
+    damper = start_damper(nodes, {"model": "nrom"}, extra=["-r", "__ns:=/wing1"])
     assert "samples from /wing1/nrom/joint_states, commands on /wing1/flap_moment" in damper.output
     feed(probe, feeder(probe, "/wing1/nrom/joint_states"), commands,
          [sample([0.1, 0, 0], [0, 0, 0])], 1)
-    other = nodes({"target": "/wing2"}, ready="samples from /wing2/joint_states, commands on "
-                  "/wing2/flap_moment")
+    other = start_damper(nodes, {"target": "/wing2"},
+                         ready="samples from /wing2/joint_states, commands on /wing2/flap_moment")
     assert other.proc.poll() is None
 
 
@@ -201,7 +167,7 @@ def test_a_bad_configuration_is_one_line_and_exit_2(ros_env, tmp_path, args, wor
 
 def test_sigterm_stops_it_cleanly(ros_env, tmp_path):
     proc = NodeProcess(ros_env, {}, tmp_path, executable=DAMPER)
-    wait_for(proc, "feedback u_delta")
+    proc.wait_for("feedback u_delta")
     assert proc.stop(signal.SIGTERM) == 0, proc.output
 
 
@@ -282,13 +248,13 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_pa
     inputs = probe.record(JointState, "/inputs", depth=10000)
     power = probe.record(Float64, "/power", depth=10000)
     log = tmp_path / "damped.mcap"
-    sim = nodes({"u_star": p["below"], "start_paused": True, "log_path": str(log)},
-                executable=None, ready="marching")
-    damper = nodes({})
+    sim = nodes({"u_star": p["below"], "start_paused": True, "log_path": str(log)})
+    damper = start_damper(nodes)
     graph = probe.node
     probe.spin_until(lambda: graph.count_publishers("/state") and graph.count_publishers(
-        "/inputs") and graph.count_subscribers("/joint_states"), 10.0, "the loop's topics")
-    probe.spin_for(0.5)
+        "/flap_moment") and graph.count_subscribers("/flap_moment") and graph.count_subscribers(
+        "/joint_states") > 1, 10.0, "the loop's topics")
+    probe.spin_for(1.0)                 # and the damper's writer matched to the harvester
     assert probe.call(SetBool, "/harvester_sim/pause", SetBool.Request(data=False)).success
     wall = time.monotonic()
 
@@ -296,14 +262,15 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_pa
     first, last = amplitude(states, 0, WINDOW), amplitude(states, SPAN - WINDOW, SPAN)
     d = delays(states, inputs, p["below"], 0.0)
     assert len(d) > 0.9 * SPAN / (p["below"] * OMEGA_ALPHA / SAMPLE_RATE)
-    linear = {delay: _slowest(p["below"], delay) for delay in (0.0, float(np.mean(d)), 1.0)}
+    mean_delay = float(np.mean(d))
+    linear = {delay: _slowest(p["below"], delay) for delay in (0.0, mean_delay, 1.0)}
     starts = np.arange(WINDOW, SPAN - WINDOW, WINDOW)
     rate = np.polyfit(starts, np.log([amplitude(states, t, t + WINDOW) for t in starts]), 1)[0]
     print(f"\nU*_F = {p['u_star_f']:.6f}; at U* = {p['below']:.6f} with the damper: |alpha| "
           f"{np.degrees(first):.4f} -> {np.degrees(last):.5f} deg over {SPAN:g} tau, decay rate "
-          f"{rate:.5f}/tau (linear loop: {linear[0.0]:.5f} at no delay, {linear[float(np.mean(d))]:.5f} "
+          f"{rate:.5f}/tau (linear loop: {linear[0.0]:.5f} at no delay, {linear[mean_delay]:.5f} "
           f"at the mean delay, {linear[1.0]:.5f} at one sample); delay "
-          f"{np.mean(d):.3f} samples (min {min(d):.3f}, max {max(d):.3f}, "
+          f"{mean_delay:.3f} samples (min {min(d):.3f}, max {max(d):.3f}, "
           f"{np.mean(np.array(d) > 1.0) * 100:.2f} % over one); {time.monotonic() - wall:.1f} "
           f"wall s")
     assert np.percentile(d, 95) <= 1.0, d           # the analysis allows one sample
@@ -342,8 +309,7 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_pa
     # without the damper, as fast as possible (no loop, so no latency to respect)
     lco = probe.record(DiagnosticStatus, "/lco")
     states.clear()
-    nodes({"u_star": p["below"], "real_time_factor": 0.0, "log_path": ""}, executable=None,
-          ready="marching")
+    nodes({"u_star": p["below"], "real_time_factor": 0.0, "log_path": ""})
     open_below = _settled(probe, lco, p["below"])
     growth = amplitude(states, 0, WINDOW)
     assert all(r.successful for r in probe.set(probe.parameters(), u_star=7.0))

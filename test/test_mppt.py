@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import NodeProcess, Probe, latest_status, values
+from ros_harness import (NodeProcess, check_descriptors, latest_status, nodes,  # noqa: F401
+                         probe, values)                              # (fixtures)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -31,39 +32,6 @@ HARVESTER = {"model": "both", "mounting": "plunge", "chi": 1.0, "u_star": 7.0, "
 """The acceptance case: plunge, chi = 1, U* = 7, from r = 0.3, as fast as possible; paused
 until the tracker is attached, so that simulated time counts from the start of both."""
 SETTLE_TAU = 1000.0   # tau after a change of r before the test reads the estimates of it
-
-
-def wait_for(proc: NodeProcess, text: str, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not any(text in line for line in proc.lines):
-        if proc.proc.poll() is not None:
-            raise AssertionError(f"exited with {proc.proc.returncode}:\n{proc.output}")
-        if time.monotonic() > deadline:
-            raise AssertionError(f"no {text!r} after {timeout} s:\n{proc.output}")
-        time.sleep(0.05)
-
-
-@pytest.fixture
-def nodes(ros_env, tmp_path):
-    """start(params, executable=None, ready="marching", extra=()) -> NodeProcess; every
-    process is stopped (SIGINT) at teardown, and must exit with 0."""
-    procs = []
-
-    def start(params, executable=None, ready="marching", extra=()):
-        proc = NodeProcess(ros_env, params, tmp_path, executable=executable, extra=extra)
-        procs.append(proc)
-        wait_for(proc, ready)
-        return proc
-    yield start
-    codes = [(p.stop(), p.output) for p in reversed(procs)]
-    assert all(code == 0 for code, _ in codes), codes
-
-
-@pytest.fixture
-def probe(ros_env):
-    p = Probe(ros_env)
-    yield p
-    p.close()
 
 
 def tracker_status(diagnostics):
@@ -178,13 +146,7 @@ def test_parameters_descriptors_refusals_and_namespaces(nodes, probe):
     assert "estimates on /wing1/lco" in tracker.output and "in [0.001, 1000]" in tracker.output
 
     client = probe.parameters("/wing1/harvester_mppt")
-    names = [spec.name for spec in PARAMETERS]
-    described = probe.wait_future(client.describe_parameters(names)).descriptors
-    for spec, desc in zip(PARAMETERS, described):
-        assert desc.description == spec.description and desc.read_only == spec.read_only
-        if spec.low is not None:
-            (span,) = desc.floating_point_range
-            assert (span.from_value, span.to_value) == (spec.low, spec.high)
+    check_descriptors(probe, client, PARAMETERS)
 
     refused = {"step": 5.0, "min_step": 0.5, "shrink": math.nan, "target": "/other"}
     for name, value in refused.items():
@@ -222,5 +184,5 @@ def test_a_target_that_is_not_a_harvester_is_an_error(nodes):
 
 def test_sigterm_stops_it_cleanly_while_waiting_for_a_target(ros_env, tmp_path):
     proc = NodeProcess(ros_env, {}, tmp_path, executable=MPPT)
-    wait_for(proc, "waiting for the parameter services of /harvester_sim")
+    proc.wait_for("waiting for the parameter services of /harvester_sim")
     assert proc.stop(signal.SIGTERM) == 0, proc.output

@@ -20,26 +20,19 @@ stops commanding.
 """
 from __future__ import annotations
 
-import sys
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              InvalidTopicNameException)
-from rclpy.executors import ExternalShutdownException
-from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.validate_full_topic_name import validate_full_topic_name
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from . import messages
 from .flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
-from .parameters import Spec, descriptor, integers_as_doubles
-from .startup import init
+from .parameters import Spec, declare, integers_as_doubles, refusal
+from .startup import resolve, run
 
 DEFAULT_STATE, DEFAULT_GAIN = "xi", -0.2666
 PARAMETERS = (
@@ -75,10 +68,12 @@ class FlapDamperNode(Node):
         self.values = self._declare_parameters()
         self.law = _law(self.values)
         self.enabled = self.values["enabled"]
-        base = self.values["target"].rstrip("/")
-        model = self.values["model"]
-        self.samples_topic = self._resolve("/".join(filter(None, (base, model, "joint_states"))))
-        self.command_topic = self._resolve("/".join(filter(None, (base, "flap_moment"))))
+        target, model = self.values["target"], self.values["model"]
+        topics = ["/".join(filter(None, (target.rstrip("/"), *parts)))
+                  for parts in ((model, "joint_states"), ("flap_moment",))]
+        self.samples_topic, self.command_topic = (
+            resolve(self, topic, f"target {target!r} gives no valid topic {topic!r}")
+            for topic in topics)
         self.samples = self.commands = self.clamped = self.rejected = 0
         self.last_y = self.last_u = self.last_stamp = None
         self.last_wall = None
@@ -102,30 +97,9 @@ class FlapDamperNode(Node):
 
     # -- set-up ------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
-        values = {}
-        for spec in PARAMETERS:
-            try:
-                self.declare_parameter(spec.name, spec.default, descriptor(spec))
-            except InvalidParameterTypeException as exc:
-                raise ValueError(f"parameter {spec.name}: {exc} (write doubles as 0.5)") from None
-            except InvalidParameterValueException as exc:
-                raise ValueError(f"parameter {spec.name}: {exc}") from None
-            value = self.get_parameter(spec.name).value
-            reason = spec.check(value)
-            if reason:
-                raise ValueError(reason)
-            values[spec.name] = value
+        values = declare(self, PARAMETERS)
         _law(values)                                    # max_flap_moment 0 is refused here
         return values
-
-    def _resolve(self, topic: str) -> str:
-        try:
-            name = expand_topic_name(topic, self.get_name(), self.get_namespace())
-            validate_full_topic_name(name)
-        except (InvalidTopicNameException, ValueError) as exc:
-            raise ValueError(f"target {self.values['target']!r} gives no valid topic "
-                             f"{topic!r}: {exc}") from None
-        return name
 
     # -- the loop: a sample in, a command out ------------------------------------
     def _on_sample(self, msg: JointState) -> None:
@@ -154,10 +128,9 @@ class FlapDamperNode(Node):
     # -- parameters and diagnostics ----------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
-        for name, value in changes.items():
-            reason = BY_NAME[name].check(value) if name in BY_NAME else None
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
+        reason = refusal(changes, BY_NAME)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         values = {**self.values, **changes}
         try:
             law = _law(values)
@@ -205,22 +178,4 @@ def _law(values: dict) -> FlapLaw:
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``flap_damper`` (``ros2 run harvester_sim flap_damper``): exit status
     0 after SIGINT/SIGTERM, 2 on a bad configuration."""
-    try:
-        init(args)
-    except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
-        print(f"flap_damper: error: {exc}", file=sys.stderr)
-        return 2
-    node = None
-    try:
-        node = FlapDamperNode()
-        rclpy.spin(node)
-    except ValueError as exc:
-        print(f"flap_damper: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run("flap_damper", FlapDamperNode, args)

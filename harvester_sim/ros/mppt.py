@@ -18,26 +18,19 @@ plumbing.
 from __future__ import annotations
 
 import math
-import sys
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterType, SetParametersResult
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              InvalidTopicNameException)
-from rclpy.executors import ExternalShutdownException
-from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rclpy.validate_full_topic_name import validate_full_topic_name
 from std_msgs.msg import Float64
 
 from . import messages
-from .parameters import Spec, descriptor, integers_as_doubles
+from .parameters import Spec, declare, integers_as_doubles, refusal
 from .perturb_observe import Estimate, Tracker
-from .startup import init
+from .startup import resolve, run
 
 PARAMETERS = (
     Spec("target", "harvester_sim", "node name of the harvester whose r is tracked; a "
@@ -68,7 +61,8 @@ class MpptNode(Node):
     def __init__(self, **kwargs):
         super().__init__("harvester_mppt", **kwargs)
         self.values = self._declare_parameters()
-        self.target = self._resolve(self.values["target"])
+        target = self.values["target"]
+        self.target = resolve(self, target, f"target {target!r} is not a valid node name")
         self.client = AsyncParameterClient(self, self.target)
         self.tracker: Tracker | None = None
         self.estimate_topic = ""
@@ -88,28 +82,11 @@ class MpptNode(Node):
 
     # -- set-up ------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
-        values = {}
-        for spec in PARAMETERS:
-            try:
-                self.declare_parameter(spec.name, spec.default, descriptor(spec))
-            except InvalidParameterTypeException as exc:
-                raise ValueError(f"parameter {spec.name}: {exc} (write doubles as 0.5)") from None
-            except InvalidParameterValueException as exc:
-                raise ValueError(f"parameter {spec.name}: {exc}") from None
-            values[spec.name] = self.get_parameter(spec.name).value
+        values = declare(self, PARAMETERS)
         reason = _inconsistent(values)
         if reason:
             raise ValueError(reason)
         return values
-
-    def _resolve(self, target: str) -> str:
-        """The fully qualified node name of ``target``."""
-        try:
-            name = expand_topic_name(target, self.get_name(), self.get_namespace())
-            validate_full_topic_name(name)
-        except (InvalidTopicNameException, ValueError) as exc:
-            raise ValueError(f"target {target!r} is not a valid node name: {exc}") from None
-        return name
 
     def _connect(self) -> None:
         """Once the target's parameter services answer: its r, range and model."""
@@ -195,11 +172,7 @@ class MpptNode(Node):
     # -- parameters and diagnostics ----------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
-        for name, value in changes.items():
-            reason = BY_NAME[name].check(value) if name in BY_NAME else None
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        reason = _inconsistent({**self.values, **changes})
+        reason = refusal(changes, BY_NAME) or _inconsistent({**self.values, **changes})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         self.values.update(changes)
@@ -235,22 +208,4 @@ def _inconsistent(values: dict) -> str | None:
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``mppt`` (``ros2 run harvester_sim mppt``): exit status 0 after
     SIGINT/SIGTERM, 2 on a bad configuration."""
-    try:
-        init(args)
-    except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
-        print(f"mppt: error: {exc}", file=sys.stderr)
-        return 2
-    node = None
-    try:
-        node = MpptNode()
-        rclpy.spin(node)
-    except ValueError as exc:
-        print(f"mppt: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run("mppt", MpptNode, args)

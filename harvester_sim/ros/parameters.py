@@ -171,6 +171,37 @@ def doubles(specs=PARAMETERS) -> frozenset:
     return frozenset(spec.name for spec in specs if type(spec.default) is float)
 
 
+def refusal(changes: dict, by_name: dict) -> str | None:
+    """Why :meth:`Spec.check` of the table ``by_name`` refuses one of ``changes`` {name:
+    value}, or None (names outside the table, rclpy's own, are not checked here)."""
+    for name, value in changes.items():
+        reason = by_name[name].check(value) if name in by_name else None
+        if reason:
+            return reason
+    return None
+
+
+def declare(node, specs) -> dict:
+    """Declare each of ``specs`` on ``node`` with its descriptor (a ``-p`` or parameters
+    file override sets the value); {name: value}. An override of the wrong type, out of
+    range or refused by :meth:`Spec.check` is a ValueError with the reason."""
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    values = {}
+    for spec in specs:
+        try:
+            node.declare_parameter(spec.name, spec.default, descriptor(spec))
+        except InvalidParameterTypeException as exc:
+            raise ValueError(f"parameter {spec.name}: {exc} (write doubles as 0.5)") from None
+        except InvalidParameterValueException as exc:
+            raise ValueError(f"parameter {spec.name}: {exc}") from None
+        values[spec.name] = node.get_parameter(spec.name).value
+        reason = spec.check(values[spec.name])
+        if reason:
+            raise ValueError(reason)
+    return values
+
+
 def descriptor(spec: Spec):
     """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description)."""
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType

@@ -5,10 +5,13 @@ exception that rclpy raises with C source locations appended. :func:`init` keeps
 logger quiet while it parses the arguments and turns the exception into one
 ValueError; :data:`STARTUP_ERRORS` are the exceptions a bad configuration raises while a
 node is created (parameter overrides of the wrong type, invalid names), each one line.
+:func:`resolve` checks a configured name the same way; :func:`run` is the whole main of
+a small node program on top of them.
 """
 from __future__ import annotations
 
 import re
+import sys
 
 from rclpy.exceptions import NameValidationException, ParameterException
 
@@ -40,3 +43,51 @@ def init(args=None, **kwargs) -> None:
         # back to inheriting, unless the arguments set rcl's level (--log-level rcl:=...)
         if quiet and get_logger_effective_level("rcl") == LoggingSeverity.FATAL:
             set_logger_level("rcl", LoggingSeverity.UNSET)
+
+
+def resolve(node, name: str, what: str) -> str:
+    """``name`` (a topic or node name) expanded in ``node``'s namespace and validated;
+    ValueError ``<what>: <rclpy's reason>`` when it is not a valid name."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    try:
+        full = expand_topic_name(name, node.get_name(), node.get_namespace())
+        validate_full_topic_name(full)
+    except (InvalidTopicNameException, ValueError) as exc:
+        raise ValueError(f"{what}: {exc}") from None
+    return full
+
+
+def run(program: str, make_node, args=None) -> int:
+    """Main of a node program: ``make_node()`` spun until SIGINT/SIGTERM (exit status 0);
+    a bad configuration, a ValueError from the arguments or from ``make_node``, is one
+    line ``<program>: error: ...`` on stderr and exit status 2."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        init(args)
+    except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
+        print(f"{program}: error: {exc}", file=sys.stderr)
+        return 2
+    node = None
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except ValueError as exc:
+        print(f"{program}: error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # a SIGTERM/SIGINT that shuts the context down while the executor builds its wait
+        # set surfaces as RCLError ("the given context is not valid"): a stop, not a fault
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
