@@ -103,7 +103,7 @@ def test_each_command_is_held_from_its_delay_until_the_next():
         assert history.u[k + 1] == 0.3 * x[FULL_STATE_NAMES.index("alpha")]
 
 
-@pytest.mark.parametrize("delay", [1.0, 0.5])
+@pytest.mark.parametrize("delay", [1.0, 0.5, 0.0])
 def test_small_motions_decay_at_the_rate_of_the_linear_closed_loop(delay):
     """The nonlinear, Heun-marched loop at small amplitude against the exact discretisation
     of the linear loop (closed_loop.FlapFeedback, same rate and delay): 26 steps a sample

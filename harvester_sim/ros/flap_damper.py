@@ -81,7 +81,8 @@ class FlapDamperNode(Node):
         self._warned = False
 
         self.command_pub = self.create_publisher(Float64, self.command_topic, QOS)
-        self.create_subscription(JointState, self.samples_topic, self._on_sample, QOS)
+        self.samples_sub = self.create_subscription(JointState, self.samples_topic,
+                                                    self._on_sample, QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.add_pre_set_parameters_callback(lambda params: integers_as_doubles(params, DOUBLES))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -154,6 +155,8 @@ class FlapDamperNode(Node):
             return "warn", f"no samples on {self.samples_topic}"
         if not self.enabled:
             return "ok", "disabled"
+        if not self.command_pub.get_subscription_count():
+            return "warn", f"nobody subscribes to {self.command_topic}"
         return "ok", self.describe()
 
     def _publish_diagnostics(self) -> None:
@@ -163,7 +166,9 @@ class FlapDamperNode(Node):
                   "samples_topic": self.samples_topic, "command_topic": self.command_topic,
                   "samples": self.samples, "commands": self.commands, "clamped": self.clamped,
                   "rejected": self.rejected, "y": self.last_y, "u_delta": self.last_u,
-                  "sample_time": self.last_stamp}
+                  "sample_time": self.last_stamp,
+                  "sample_publishers": self.samples_sub.get_publisher_count(),
+                  "command_subscribers": self.command_pub.get_subscription_count()}
         values = {k: v for k, v in values.items() if v is not None}
         now = self.get_clock().now().nanoseconds * 1e-9
         self.diag_pub.publish(messages.diagnostics([messages.status(

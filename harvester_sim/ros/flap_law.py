@@ -122,8 +122,6 @@ def march_loop(system, law: FlapLaw | None, tau: float, *, sample_rate: float = 
     step, k = 0, 0
     next_sample = 0
     while True:
-        while pending and pending[0][0] <= step:
-            row[FLAP_MOMENT] = heapq.heappop(pending)[2]
         if step == next_sample:
             x_full = system.reconstruct(x)
             taus.append(step * dt)
@@ -138,6 +136,8 @@ def march_loop(system, law: FlapLaw | None, tau: float, *, sample_rate: float = 
                 commands.append(0.0)
             k += 1
             next_sample = max(step + 1, math.ceil(k * period - 1e-6))  # the Sampler's tolerance
+        while pending and pending[0][0] <= step:            # the latest command due holds
+            row[FLAP_MOMENT] = heapq.heappop(pending)[2]
         if step >= n:
             break
         stop = min(next_sample, n, pending[0][0] if pending else n)
