@@ -5,7 +5,8 @@ sample the harvester publishes on ``joint_states`` it publishes one command
 u_delta = -``gain`` y on ``flap_moment`` (std_msgs/Float64), y the ``state`` of that
 sample (:class:`~harvester_sim.ros.flap_law.FlapLaw`), clamped to +-``max_flap_moment``;
 so it commands at the harvester's sample rate, and the harvester holds each command from
-its next step until the next one lands. Topics, relative to this node's namespace:
+its next step until the next one lands. The sample queue is one deep: a damper that fell
+behind commands from the newest sample, never from a stale one. Topics, relative to this node's namespace:
 
 * ``<target>/joint_states`` in, for a harvester that marches one model, or
   ``<target>/<model>/joint_states`` (``model`` nfom or nrom) for one that marches both;
@@ -57,7 +58,8 @@ LAW_KEYS = ("state", "gain", "max_flap_moment")
 DOUBLES = tuple(spec.name for spec in PARAMETERS if type(spec.default) is float)
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 SILENT_AFTER = 2.0          # wall seconds without a sample before the status warns
-QOS = QoSProfile(depth=10)  # reliable, as the harvester's samples and its command inputs
+QOS = QoSProfile(depth=10)  # reliable, as the harvester's command inputs
+SAMPLE_QOS = QoSProfile(depth=1)    # reliable; a damper that fell behind takes the newest
 
 
 class FlapDamperNode(Node):
@@ -69,7 +71,8 @@ class FlapDamperNode(Node):
         self.law = _law(self.values)
         self.enabled = self.values["enabled"]
         target, model = self.values["target"], self.values["model"]
-        topics = ["/".join(filter(None, (target.rstrip("/"), *parts)))
+        base = target.rstrip("/") + ("/" if target else "")        # "/" stays the root
+        topics = [base + "/".join(filter(None, parts))
                   for parts in ((model, "joint_states"), ("flap_moment",))]
         self.samples_topic, self.command_topic = (
             resolve(self, topic, f"target {target!r} gives no valid topic {topic!r}")
@@ -82,7 +85,7 @@ class FlapDamperNode(Node):
 
         self.command_pub = self.create_publisher(Float64, self.command_topic, QOS)
         self.samples_sub = self.create_subscription(JointState, self.samples_topic,
-                                                    self._on_sample, QOS)
+                                                    self._on_sample, SAMPLE_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.add_pre_set_parameters_callback(lambda params: integers_as_doubles(params, DOUBLES))
         self.add_on_set_parameters_callback(self._on_set_parameters)
