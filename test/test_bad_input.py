@@ -114,6 +114,9 @@ CLI_CASES = [
     ("compare {empty_states}", "positions of a full state"),
     ("compare {voltage}", "no /state"),
     ("replay {missing}", "cannot read"), ("replay {noise}", "not a readable MCAP file"),
+    ("resimulate {missing}", "cannot read"), ("resimulate {noise}", "not a readable MCAP file"),
+    ("resimulate {good}", "no /inputs topic"), ("resimulate {good} --tolerance -1", "--tolerance"),
+    ("resimulate {good} --tolerance nan", "--tolerance"),
     # replay options
     ("replay {good} --rate inf", "--rate"), ("replay {good} --rate -1", "--rate"),
     ("replay {good} --rate nan", "--rate"), ("replay {good} --clock inf", "--clock"),
@@ -232,7 +235,7 @@ NODE_CASES = [
     (["-p", "log_path:={dir}"], "exists already"),
     (["-p", "log_path:={good}"], "exists already"),
     (["-p", "log_path:={afile}/x.mcap"], "is not a folder"),
-    (["-p", "u_star:=1e308"], "u_star"), (["-p", "u_star:=7"], "double"),
+    (["-p", "u_star:=1e308"], "u_star"), (["-p", "u_star:=true"], "u_star"),
     (["-p", "r:=0.0"], "r"), (["-p", "mounting:=wing"], "mounting"),
     (["-p", "gust_model:=storm"], "none, dryden"), (["-p", "gust_seed:=-1"], "gust_seed"),
     (["-p", "command_timeout:=-0.5"], "command_timeout"),

@@ -47,7 +47,7 @@ from .markers import SectionMarkers, model_offsets
 from .pacing import Pacer, PieceCost
 from .parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
 from .sampling import Sampler
-from .startup import STARTUP_ERRORS, init, one_line
+from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 TICK = 0.005                # wall seconds between ticks
 TICK_BUDGET = 0.005         # seconds of work per tick (wall; CPU when paced): a request
@@ -77,9 +77,12 @@ class HarvesterNode(Node):
     """Node ``harvester_sim``: topics relative to its namespace, services private."""
 
     def __init__(self, **kwargs):
-        # overrides become parameters first, so that each can be checked by name and type
-        super().__init__("harvester_sim", automatically_declare_parameters_from_overrides=True,
-                         **kwargs)
+        # overrides become parameters first, so that each can be checked by name and type;
+        # rclpy's TimeSource would log, then ignore, a use_sim_time that is not a bool:
+        # _declare_parameters refuses it, in one line
+        with quiet("harvester_sim"):
+            super().__init__("harvester_sim",
+                             automatically_declare_parameters_from_overrides=True, **kwargs)
         self.values = self._declare_parameters()
         self.march = LiveMarch(self.values)
         self.rtf, self.sample_rate = self.values["real_time_factor"], self.values["sample_rate"]
@@ -123,6 +126,10 @@ class HarvesterNode(Node):
         unknown = [name for name in self.get_parameters_by_prefix("") if name not in known]
         if unknown:
             raise ValueError(unknown_parameters(unknown))
+        for name in ROS_PARAMETERS:         # rclpy's own: booleans
+            value = self.get_parameter(name).value
+            if not isinstance(value, bool):
+                raise ValueError(f"parameter {name} must be true or false, got {value!r}")
         values = defaults()
         for spec in PARAMETERS:
             if self.has_parameter(spec.name):        # overridden: declared by its value's type
@@ -243,23 +250,27 @@ class HarvesterNode(Node):
             self.log.write(self.command_subs[name].topic_name, msg,
                            messages.sim_ns(self.march.sim_time))
         came_back = command.timed_out
-        before = (command.refused, command.clamped)
+        refused, clamped = command.refused, command.clamped
         if command.receive(msg.data, time.monotonic()):
-            self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
-        if (command.refused, command.clamped) != before and not any(before):
-            self.get_logger().warn(f"{name}: refused a command that is not finite"
-                                   if command.refused else
-                                   f"{name}: clamped a command beyond {INPUT_LIMITS[name]} = "
-                                   f"{command.limit:g} (further ones are counted on "
-                                   "/diagnostics)")
+            self._hold_commands()
+        if refused == 0 and command.refused:         # the first of each kind, on the terminal
+            self.get_logger().warn(f"{name}: refused a command that is not finite ({msg.data}); "
+                                   "further ones are counted on /diagnostics")
+        if clamped == 0 and command.clamped:
+            self.get_logger().warn(f"{name}: clamped a command beyond {INPUT_LIMITS[name]} = "
+                                   f"{command.limit:g}; further ones are counted on /diagnostics")
         if came_back and not command.timed_out:
             self._publish_diagnostics()
+
+    def _hold_commands(self) -> None:
+        """The march holds the current value of every input from its next step on."""
+        self.march.set_command([self.commands[name].value for name in INPUT_NAMES])
 
     def _expire_commands(self, now: float) -> None:
         """Silent inputs return to 0 (WARN on /diagnostics at once)."""
         expired = [name for name, command in self.commands.items() if command.expire(now)]
         if expired:
-            self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
+            self._hold_commands()
             for name in expired:
                 self.get_logger().warn(f"{name}: no command for {self.commands[name].timeout:g} "
                                        "s (command_timeout): returned to 0")
@@ -297,7 +308,7 @@ class HarvesterNode(Node):
                 for name, command in self.commands.items():
                     command.set_limits(self.values[INPUT_LIMITS[name]],
                                        self.values["command_timeout"])
-                self.march.set_command([self.commands[n].value for n in INPUT_NAMES])
+                self._hold_commands()
             if "real_time_factor" in changes:
                 self.rtf = changes["real_time_factor"]
                 self._rebase(self.rtf)
