@@ -44,6 +44,7 @@ def feeder(probe, topic="/joint_states"):
     """A publisher of samples on ``topic``, once the damper subscribes to it."""
     pub = probe.node.create_publisher(JointState, topic, 10)
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 15.0, f"a subscriber of {topic}")
+    probe.spin_for(0.5)                 # and the damper's reader matched to this writer
     return pub
 
 
