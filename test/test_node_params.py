@@ -254,3 +254,23 @@ def test_a_log_error_shows_on_diagnostics_and_the_march_goes_on(node):
     assert node.march.steps > steps
     (log,) = [s for s in node.diagnostic_statuses() if s.name == "harvester_sim: log"]
     assert log.level == DiagnosticStatus.ERROR and "No space left" in log.message
+
+
+def test_warm_up_loads_the_compiled_kernel_and_changes_nothing():
+    """The node warms the kernel before its clock starts: in a new process, the compiled
+    march has a loaded signature after ``warm_up`` alone, and the march is where it was."""
+    import subprocess
+    import sys
+    pytest.importorskip("numba")
+    code = ("from harvester_sim.march import kernel; from harvester_sim.ros.live import LiveMarch;"
+            "from harvester_sim.ros.parameters import defaults;"
+            "live = LiveMarch({**defaults(), 'model': 'both'}); before = len("
+            "kernel._advance_compiled.signatures); live.warm_up();"
+            "print(before, len(kernel._advance_compiled.signatures), live.tau, live.steps)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout.split()
+    assert out == ["0", "1", "0.0", "0"], out
+    live = LiveMarch({**defaults(), "model": "both"})
+    states = {name: z.copy() for name, z in live.states.items()}
+    live.warm_up()
+    assert all(np.array_equal(live.states[n], states[n]) for n in states)

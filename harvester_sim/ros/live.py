@@ -249,6 +249,13 @@ class LiveMarch:
         self._record(0, self.substeps, force=True)
 
     # -- stepping ----------------------------------------------------------------
+    def warm_up(self) -> None:
+        """Load the compiled march kernel (numba loads it from its cache on first use,
+        0.2-1.6 s in a new process) by marching a step from a copy of each state; nothing
+        of the march changes."""
+        for name, system in self.systems.items():
+            integrate(system, self.states[name], 1, self.config["dt"])
+
     def advance(self, n_steps: int, substeps: dict[str, int] | None = None) -> Chunk:
         """March ``n_steps`` steps of dt (fewer if the state diverges: then ``fault`` is set),
         with the inputs held over each step (module doc). ``substeps`` {model: m}: march

@@ -97,7 +97,7 @@ class HarvesterNode(Node):
         self.log = self._open_log(self.values["log_path"])
         self._publish_records()
 
-        self.march.advance(0)           # loads the compiled kernel before the clock starts
+        self.march.warm_up()            # the compiled kernels load before the clock starts
         now = time.monotonic()
         self.pacer = Pacer(self.rtf, now, self.march.sim_time)
         self.cost = PieceCost()                     # of a march piece, published, in CPU time
