@@ -93,6 +93,10 @@ def test_tracks_the_optimum_and_follows_a_new_u_star(nodes, probe, tmp_path, opt
     diagnostics = probe.record(DiagnosticArray, "/diagnostics")
     tracker = nodes({}, executable=MPPT, ready="attached to /harvester_sim")
     assert "estimates on /nfom/lco" in tracker.output
+    # every change of r is recorded only once the probe has matched the tracker's topic
+    probe.spin_until(lambda: probe.node.count_publishers("/mppt/r") >= 1, 20,
+                     "the tracker's mppt/r")
+    probe.spin_for(0.5)
     wall = time.monotonic()
     assert probe.call(SetBool, "/harvester_sim/pause", SetBool.Request(data=False)).success
 

@@ -50,9 +50,9 @@ from .sampling import Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 TICK = 0.005                # wall seconds between ticks
-TICK_BUDGET = 0.005         # seconds of work per tick (wall; CPU when paced): a request
-                            # waits about two ticks
-TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops, preempted or not
+TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
+                            # about two ticks; a paced tick's pieces are sized to it
+TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET / 4     # seconds per piece when unpaced: the budget is overrun by one
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
@@ -370,13 +370,11 @@ class HarvesterNode(Node):
             self._publish_diagnostics()
 
     def _march(self) -> None:
-        """March the steps owed now (unpaced: as many as fit) in pieces, publishing each
-        piece's samples, until done or TICK_BUDGET seconds are spent: wall seconds when
-        unpaced; when paced, seconds of this thread's CPU time (or TICK_WALL_LIMIT wall
-        seconds), so that being preempted on a busy machine does not make a tick give up
-        steps it could still catch up. A paced tick that ends still owing steps is a
-        missed deadline."""
-        now, work = time.monotonic(), time.thread_time()
+        """March the steps owed now in pieces, publishing each piece's samples: unpaced, as
+        many as fit in TICK_BUDGET wall seconds; paced, all that is owed, unless that takes
+        TICK_WALL_LIMIT wall seconds (a tick after a stall catches up at once, however many
+        pieces it needs). A paced tick that ends still owing steps is a missed deadline."""
+        now = time.monotonic()
         step = self.march.step_seconds
         owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
             now, self.march.sim_time, step)
@@ -394,8 +392,7 @@ class HarvesterNode(Node):
             owed -= n
             marched += len(chunk)
             wall = time.monotonic() - now
-            spent = wall if self.pacer.unpaced else time.thread_time() - work
-            if spent >= TICK_BUDGET or wall >= TICK_WALL_LIMIT:
+            if wall >= (TICK_BUDGET if self.pacer.unpaced else TICK_WALL_LIMIT):
                 break
         if marched:
             self._publish(self.clock_pub, messages.clock(self.march.sim_time), self.march.sim_time)
