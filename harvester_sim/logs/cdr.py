@@ -12,7 +12,10 @@ independent CDR writer. Layout: XCDR1 (classic CDR), each primitive aligned to i
 from __future__ import annotations
 
 import re
+import struct
 from functools import lru_cache
+
+import numpy as np
 
 _PRIMITIVE_SIZE = {"boolean": 1, "octet": 1, "char": 1, "uint8": 1, "int8": 1,
                    "int16": 2, "uint16": 2, "int32": 4, "uint32": 4, "float": 4,
@@ -66,35 +69,50 @@ def _packed(cls) -> tuple[int, int] | None:
     return (align, offset) if align and offset % align == 0 else None
 
 
-def _element(offset: int, kind: str, size, value, gaps: list) -> int:
+def _element(offset: int, kind: str, size, value, gaps: list, at=None, path=()) -> int:
     if size is not None:
-        return _align(offset, size, gaps) + size
+        offset = _align(offset, size, gaps)
+        if at is not None:
+            at[path] = offset
+        return offset + size
     if kind.startswith("string"):
-        return _align(offset, 4, gaps) + 4 + len(value.encode("utf-8")) + 1
+        offset = _align(offset, 4, gaps)
+        if at is not None:
+            at[path] = offset
+        return offset + 4 + len(value.encode("utf-8")) + 1
     if kind.startswith("wstring"):
         return _align(offset, 4, gaps) + 4 + 4 * len(value)
-    return _message(offset, value, gaps)
+    return _message(offset, value, gaps, at, path)
 
 
-def _message(offset: int, msg, gaps: list) -> int:
+def _message(offset: int, msg, gaps: list, at: dict | None = None, path: tuple = ()) -> int:
+    """End offset of ``msg`` laid out from ``offset``; gaps appended to ``gaps``, and with
+    ``at`` the offset of every primitive, string and sequence block by its field path."""
     for name, how, kind, size in _plan(type(msg)):
         value = getattr(msg, name)
+        here = path + (name,)
         if how == "one":
-            offset = _element(offset, kind, size, value, gaps)
+            offset = _element(offset, kind, size, value, gaps, at, here)
             continue
         if how == "sequence":
             offset = _align(offset, 4, gaps) + 4
         if size is not None:                  # contiguous primitives: one alignment
             if len(value):
-                offset = _align(offset, size, gaps) + size * len(value)
+                offset = _align(offset, size, gaps)
+                if at is not None:
+                    at[here] = offset
+                offset += size * len(value)
             continue
         nested = len(value) and not kind.startswith(("string", "wstring"))
         packed = _packed(type(value[0])) if nested else None
         if packed is not None:                # contiguous packed messages: the same
-            offset = _align(offset, packed[0], gaps) + packed[1] * len(value)
+            offset = _align(offset, packed[0], gaps)
+            if at is not None:
+                at[here] = offset
+            offset += packed[1] * len(value)
             continue
-        for v in value:
-            offset = _element(offset, kind, None, v, gaps)
+        for i, v in enumerate(value):
+            offset = _element(offset, kind, None, v, gaps, at, here + (i,))
     return offset
 
 
@@ -123,3 +141,83 @@ def serialize(msg) -> bytes:
     for start, end in gaps:
         out[start:end] = _ZEROS[:end - start]
     return bytes(out)
+
+
+def offsets(msg) -> dict[tuple, int]:
+    """Byte offset (from the start of the buffer) of every primitive field of ``msg``, of
+    every string's length word and of the first element of every non-empty sequence of
+    primitives or packed messages, keyed by field path (``("markers", 3, "pose",
+    "position", "x")``; a sequence's elements by index)."""
+    at: dict = {}
+    _message(0, msg, [], at)
+    return {path: HEADER + offset for path, offset in at.items()}
+
+
+class Template:
+    """The CDR bytes of one message, rewritten in place where values change.
+
+    For a message whose layout stays (the same string lengths and sequence sizes): it is
+    serialised once and :meth:`pack` then writes new values at their offsets, so a frame
+    costs a few ``struct.pack_into`` calls instead of a conversion of the whole message.
+    """
+
+    def __init__(self, msg):
+        self.data = bytearray(serialize(msg))
+        self.at = offsets(msg)
+
+    def pack(self, path: tuple, fmt: str, *values) -> None:
+        """Write ``values`` (``struct`` format ``fmt``, little-endian) at field ``path``."""
+        struct.pack_into("<" + fmt, self.data, self.at[path], *values)
+
+    def bytes(self) -> bytes:
+        return bytes(self.data)
+
+
+STAMP = ("header", "stamp")
+
+
+class Batch:
+    """The CDR bytes of many messages of one layout at once, filled column by column.
+
+    Parameters
+    ----------
+    msg : a message of the layout (its constant fields are copied to every message).
+    fields : name -> (field path, number of float64 values) of what varies; with
+        ``stamped`` the header stamp varies too, given as nanoseconds.
+
+    Examples
+    --------
+    >>> from std_msgs.msg import Float64
+    >>> batch = Batch(Float64(), {"data": (("data",), 1)})
+    >>> batch.encode(2, data=[1.0, -2.0]) == [serialize(Float64(data=1.0)),
+    ...                                        serialize(Float64(data=-2.0))]
+    True
+    """
+
+    def __init__(self, msg, fields: dict[str, tuple[tuple, int]], *, stamped: bool = False):
+        at = offsets(msg)
+        self.template = np.frombuffer(serialize(msg), dtype=np.uint8)
+        names, formats, where = [], [], []
+        if stamped:
+            names += ["sec", "nanosec"]
+            formats += ["<i4", "<u4"]
+            where += [at[STAMP + ("sec",)], at[STAMP + ("nanosec",)]]
+        for name, (path, count) in fields.items():
+            names.append(name)
+            formats.append(("<f8", (count,)) if count > 1 else "<f8")
+            where.append(at[path])
+        self.dtype = np.dtype({"names": names, "formats": formats, "offsets": where,
+                               "itemsize": self.template.size})
+        self.stamped = stamped
+
+    def encode(self, n: int, stamp_ns=None, **columns) -> list[bytes]:
+        """``n`` messages: ``columns`` (n,) or (n, count) per field, ``stamp_ns`` (n,)."""
+        rec = np.empty(n, dtype=self.dtype)
+        rec.view(np.uint8).reshape(n, self.template.size)[:] = self.template
+        if self.stamped:
+            ns = np.asarray(stamp_ns, dtype=np.int64)
+            rec["sec"], rec["nanosec"] = np.divmod(ns, 1_000_000_000)
+        for name, values in columns.items():
+            rec[name] = values
+        data, size = rec.tobytes(), self.template.size
+        return [data[i:i + size] for i in range(0, n * size, size)]

@@ -13,10 +13,28 @@ state with the next rows of inputs.
 """
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..model.system import PolynomialSystem
 from .kernel import advance, input_rows, step_operators
+
+
+_OPERATORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""system -> {dt: its StepOperators}: a march continued piece by piece (the live node, the
+step guard's stretches) builds the operators of a step once, not per piece."""
+
+
+def _operators(systems: list[PolynomialSystem], dt: float):
+    if len(systems) != 1:
+        return step_operators(systems, dt)
+    by_dt = _OPERATORS.setdefault(systems[0], {})
+    if dt not in by_dt:
+        if len(by_dt) >= 8:         # sub-step counts come and go: keep the recent few
+            del by_dt[next(iter(by_dt))]
+        by_dt[dt] = step_operators(systems, dt)
+    return by_dt[dt]
 
 
 def heun_step(system: PolynomialSystem, x: np.ndarray, dt: float,
@@ -115,7 +133,7 @@ def integrate_batch(systems: list[PolynomialSystem], x0: np.ndarray, n_steps: in
     """
     n_steps, dt, record_every = _check(n_steps, dt, record_every)
     systems = list(systems)
-    ops = step_operators(systems, dt)
+    ops = _operators(systems, dt)
     x = _state(x0, (len(systems), ops.n))
     u = _inputs(inputs, n_steps, record_every, len(systems), ops.inputs)
     _, samples = advance(ops, np.arange(len(systems)), x, n_steps, record_every, backend,

@@ -215,8 +215,10 @@ class StepGuard:
         return self.linear_limit, self.linear_fastest
 
     def _amplitude(self, amplitude) -> np.ndarray:
-        y = np.broadcast_to(np.asarray(amplitude, dtype=float), self.bound.shape)
-        if not np.all(np.isfinite(y)):
+        y = np.asarray(amplitude, dtype=float)
+        if y.shape != self.bound.shape:
+            y = np.broadcast_to(y, self.bound.shape)
+        if not np.isfinite(y).all():
             raise StabilityError(f"the state is not finite (dtau = {self.dt:g}, "
                                  f"{self.m} sub-steps)")
         return y
@@ -225,7 +227,7 @@ class StepGuard:
         """Sub-steps amplitudes ``amplitude`` need (the guard's state unchanged; may
         exceed MAX_SUBSTEPS)."""
         y = self._amplitude(amplitude)
-        if np.all(y <= self.bound):
+        if (y <= self.bound).all():
             return self.m
         return substeps_for(self._spectrum(GROWTH * y)[0], self.dt)
 
@@ -235,7 +237,7 @@ class StepGuard:
         y = self._amplitude(amplitude)
         self.recent = np.maximum(y, self.recent * math.exp(-span / MEMORY_TAU))
         y = self.recent
-        if np.any(y > self.bound) or np.all(y * _BAND < self.bound):
+        if (y > self.bound).any() or (y * _BAND < self.bound).all():
             bound = GROWTH * y
             limit, self.fastest = self._spectrum(bound)
             self.m = self._check(substeps_for(limit, self.dt), bound)
@@ -284,8 +286,8 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
         with np.errstate(over="ignore", invalid="ignore"):
             x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend,
                                  inputs=None if inputs is None else inputs[pos:pos + k])
-            out = ~np.all(np.abs(system.reconstruct(s)) <= bound, axis=1)   # NaN: out too
-        first_out = int(np.argmax(out)) if out.any() else k
+            inside = (np.abs(system.reconstruct(s)) <= bound).all(axis=1)   # NaN: outside
+        first_out = k if inside.all() else int(np.argmin(inside))
         reached = np.maximum(spring_amplitude(system, s[:first_out]), start)
         if guard.needed(reached) > m:                        # too few sub-steps: again,
             grown = np.minimum(reached, np.maximum(guard.recent, start) * _BAND)

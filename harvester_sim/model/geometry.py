@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -137,7 +137,8 @@ class SectionGeometry:
 
     ``main`` and ``flap`` are the placements of the two rigid parts (origins at the
     elastic axis and at the hinge); ``main_outline`` and ``flap_outline`` the placed
-    polygons; ``transducer`` the polyline of the transducer on its degree of freedom
+    polygons of ``shape`` (computed when first read: the markers draw the body-frame
+    shape at the placement instead); ``transducer`` the polyline of the transducer on its degree of freedom
     (None without one), from its fixed end to its moving end; ``voltage`` its v.
     """
 
@@ -148,14 +149,21 @@ class SectionGeometry:
     hinge: np.ndarray
     trailing_edge: np.ndarray
     rest_elastic_axis: np.ndarray
-    main_outline: np.ndarray
-    flap_outline: np.ndarray
+    shape: Outline
     transducer: np.ndarray | None
     mounting: str
     voltage: float
     xi: float
     alpha: float
     delta: float
+
+    @cached_property
+    def main_outline(self) -> np.ndarray:
+        return self.main.apply(self.shape.main)
+
+    @cached_property
+    def flap_outline(self) -> np.ndarray:
+        return self.flap.apply(self.shape.flap)
 
 
 def _zigzag(start: np.ndarray, end: np.ndarray, coils: int = 6, width: float = 0.07) -> np.ndarray:
@@ -214,8 +222,6 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     main = Placement((float(elastic_axis[0]), float(elastic_axis[1])), alpha)
     hinge = main.apply((c - a, 0.0))
     flap = Placement((float(hinge[0]), float(hinge[1])), alpha + delta)
-    shape = outline(a, c)
-    main_outline, flap_outline = main.apply(shape.main), flap.apply(shape.flap)
 
     rest_ea = off + (a, 0.0)
     if mounting == "plunge":
@@ -229,7 +235,7 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     return SectionGeometry(
         main=main, flap=flap, leading_edge=main.apply((-1.0 - a, 0.0)),
         elastic_axis=elastic_axis, hinge=hinge, trailing_edge=flap.apply((1.0 - c, 0.0)),
-        rest_elastic_axis=rest_ea, main_outline=main_outline, flap_outline=flap_outline,
+        rest_elastic_axis=rest_ea, shape=outline(a, c),
         transducer=transducer, mounting=mounting, voltage=v, xi=xi, alpha=alpha, delta=delta)
 
 

@@ -37,6 +37,10 @@ The running limit-cycle estimate (:meth:`LiveMarch.lco`) applies the package's o
 recent history of the march: the last HISTORY_TAU (or HISTORY_CYCLES of the cycle last
 measured, where that is shorter), kept at HISTORY_SAMPLES states a period of the fastest
 oscillation in the spectra the step guard last used (every output step, when faster).
+The rule reads whole cycles only, so the estimate is evaluated again once per completed
+cycle (an upward zero crossing of the cycle's reference, with SETTLE_SAMPLES remembered
+after it for the interpolants there) and otherwise repeated; a response with no cycle
+(decayed, or before its first) is evaluated at every call.
 """
 from __future__ import annotations
 
@@ -49,7 +53,7 @@ from ..march import initial_state, integrate
 from ..march.measure import WINDOW_TAU, settled_cycle
 from ..march.stability import StabilityError, StepGuard, march_stable
 from ..model import Harvester, nfom
-from ..model.system import GUST, INPUT_NAMES, V, PolynomialSystem
+from ..model.system import ALPHA, GUST, INPUT_NAMES, V, PolynomialSystem
 from ..model.turbulence import Dryden, DrydenGenerator
 from .parameters import GUST_KEYS, MODEL_KEYS, check
 
@@ -61,6 +65,9 @@ HISTORY_CYCLES = 40
 """... or this many cycles, where that is shorter (a fast cycle: 1 tau at U* = 1)."""
 HISTORY_SAMPLES = 32
 """States remembered a period of the fastest mode (every output step, when it is faster)."""
+SETTLE_SAMPLES = 12
+"""Remembered states after a new crossing before the estimate reads its cycle: more than
+the crossing's and the peaks' interpolants (8 and 9 samples) and the window's margin use."""
 
 
 def build_systems(config: dict) -> dict[str, PolynomialSystem]:
@@ -287,9 +294,9 @@ class LiveMarch:
                               "restarts it")
             x = system.reconstruct(z)
             with np.errstate(invalid="ignore"):
-                bad = ~np.all(np.abs(x) <= bound, axis=1)     # NaN compares False: bad too
-            if bad.any() and int(np.argmax(bad)) < valid:
-                valid = int(np.argmax(bad))
+                inside = (np.abs(x) <= bound).all(axis=1)     # NaN compares False: outside
+            if not inside.all() and int(np.argmin(inside)) < valid:
+                valid = int(np.argmin(inside))
                 why = ("is not finite" if not np.all(np.isfinite(x[valid]))
                        else f"exceeds divergence_bound = {bound:g}")
                 self.fault = (f"{name} state diverged at tau = {self.tau + dt * (valid + 1):.2f} "
@@ -345,6 +352,13 @@ class LiveMarch:
     def _clear_history(self) -> None:
         self._history = collections.deque()
         self._period = None                      # of the cycle last measured
+        self._estimates: dict[str, tuple] = {}   # model -> (cycles, estimate) last evaluated
+        self._after_crossing: int | None = None  # states remembered after the newest crossing
+        self._cycles = 0                          # completed cycles remembered
+
+    def _reference(self) -> int:
+        """The column whose upward zero crossings delimit the cycles (as the rule's)."""
+        return V if self.config["mounting"] != "none" else ALPHA
 
     def _horizon(self) -> float:
         """tau of history kept."""
@@ -359,10 +373,34 @@ class LiveMarch:
         first = (-self.steps - 1) % stride           # chunk row of the next multiple
         rows = slice(first, len(chunk), stride)
         if rows.start < len(chunk):
-            self._history.append((chunk.tau[rows], {n: x[rows] for n, x in chunk.full.items()}))
+            kept = {n: x[rows] for n, x in chunk.full.items()}
+            self._count_crossings(kept)
+            self._history.append((chunk.tau[rows], kept))
         end = float(chunk.tau[-1])
         while self._history and self._history[0][0][-1] < end - self._horizon():
             self._history.popleft()
+
+    def _count_crossings(self, kept: dict) -> None:
+        """Count the cycles completed by the states ``kept`` (model -> rows) about to be
+        remembered: ``_cycles`` grows when the newest upward crossing of the reference
+        (of any model: they march in lockstep) has SETTLE_SAMPLES states after it."""
+        ref, size = self._reference(), len(next(iter(kept.values())))
+        before, newest = self._after_crossing, -1
+        for name, x in kept.items():
+            y = x[:, ref]
+            if self._history:                     # the crossing may fall between two rows
+                y = np.concatenate(([self._history[-1][1][name][-1, ref]], y))
+            up = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
+            if up.size:       # position in ``kept`` of the first state at or after it
+                newest = max(newest, int(up[-1]) + 1 - (y.size - size))
+        if newest >= 0:
+            self._after_crossing = size - newest
+        elif before is not None:
+            self._after_crossing = before + size
+        after = self._after_crossing
+        if after is not None and after >= SETTLE_SAMPLES and (
+                newest >= 0 or before is None or before < SETTLE_SAMPLES):
+            self._cycles += 1
 
     def lco(self, name: str) -> dict | None:
         """The running estimate of model ``name``: :func:`~harvester_sim.march.measure.
@@ -372,6 +410,15 @@ class LiveMarch:
         whole cycle (unless decayed)."""
         if not self._history:
             return None
+        cycles, estimate = self._estimates.get(name, (None, None))
+        if cycles == self._cycles and estimate is not None and estimate["period"]:
+            return estimate                  # a cycle's estimate holds until the next cycle
+        estimate = self._evaluate(name)
+        self._estimates[name] = (self._cycles, estimate)
+        return estimate
+
+    def _evaluate(self, name: str) -> dict | None:
+        """:meth:`lco` evaluated on the history as it is."""
         t = np.concatenate([tau for tau, _ in self._history])
         x = np.concatenate([full[name] for _, full in self._history])
         keep = t >= self.tau - self._horizon()

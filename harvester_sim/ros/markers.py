@@ -23,6 +23,7 @@ from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, FLAP_EDGE_COLOUR, MAIN_C
                               REST_COLOUR, Placement,
                               outline, section_geometry, section_label, voltage_colour)
 from ..model.parameters import Section
+from ..logs.cdr import Template
 from .messages import stamp
 
 (MAIN_FILL, FLAP_FILL, MAIN_EDGE, FLAP_EDGE, REST_CHORD, ELASTIC_AXIS, HINGE, TRANSDUCER,
@@ -114,6 +115,7 @@ class SectionMarkers:
         label = add(LABEL, Marker.TEXT_VIEW_FACING, (0.1, 0.1, 0.1, 1.0), (0.0, 0.0, 0.12))
         _set_position(label, (self.offset[0], self.offset[1] + 1.45))
         self.array = MarkerArray(markers=list(self.markers.values()))
+        self._template, self._layout = None, None
 
     def _voltage_scale(self, v: float, sim_time_s: float) -> float:
         """The recent peak |v|, forgetting with PEAK_HALF_LIFE of simulated time."""
@@ -124,28 +126,81 @@ class SectionMarkers:
         self.peak = max(self.peak, abs(v) if math.isfinite(v) else 0.0)
         return self.peak
 
-    def update(self, x, case: dict, sim_time_s: float) -> MarkerArray:
-        """The markers at full state ``x`` for ``case`` (u_star, mounting, chi, r),
-        stamped ``sim_time_s``; the same MarkerArray object every call."""
+    def _frame(self, x, case: dict, sim_time_s: float) -> dict:
+        """What changes from one frame to the next, at full state ``x``."""
         g = section_geometry(x, case["mounting"], section=self.section, offset=self.offset)
-        t = stamp(sim_time_s)
+        frame = {"stamp": stamp(sim_time_s), "main": g.main, "flap": g.flap,
+                 "elastic_axis": g.elastic_axis, "hinge": g.hinge,
+                 "plunge": (g.rest_elastic_axis, g.elastic_axis),
+                 "transducer": None, "label": section_label(self.model, case, g.voltage)}
+        if g.transducer is not None:
+            scale = self._voltage_scale(g.voltage, sim_time_s)
+            frame["transducer"] = (g.transducer, _colour(voltage_colour(g.voltage, scale)))
+        return frame
+
+    def _apply(self, frame: dict) -> None:
+        """Set the messages' fields to ``frame``."""
         for m in self.array.markers:
-            m.header.stamp = t
+            m.header.stamp = frame["stamp"]
         m = self.markers
         for mid in (MAIN_FILL, MAIN_EDGE):
-            _set_pose(m[mid], g.main)
+            _set_pose(m[mid], frame["main"])
         for mid in (FLAP_FILL, FLAP_EDGE):
-            _set_pose(m[mid], g.flap)
-        _set_position(m[ELASTIC_AXIS], g.elastic_axis)
-        _set_position(m[HINGE], g.hinge)
-        m[PLUNGE].points = [_point(g.rest_elastic_axis), _point(g.elastic_axis)]
+            _set_pose(m[mid], frame["flap"])
+        _set_position(m[ELASTIC_AXIS], frame["elastic_axis"])
+        _set_position(m[HINGE], frame["hinge"])
+        m[PLUNGE].points = [_point(p) for p in frame["plunge"]]
         transducer = m[TRANSDUCER]
-        if g.transducer is None:
+        if frame["transducer"] is None:
             transducer.action, transducer.points = Marker.DELETE, []
         else:
             transducer.action = Marker.ADD
-            transducer.points = [_point(p) for p in g.transducer]
-            scale = self._voltage_scale(g.voltage, sim_time_s)
-            transducer.color = _colour(voltage_colour(g.voltage, scale))
-        m[LABEL].text = section_label(self.model, case, g.voltage)
+            transducer.points = [_point(p) for p in frame["transducer"][0]]
+            transducer.color = frame["transducer"][1]
+        m[LABEL].text = frame["label"]
+
+    def update(self, x, case: dict, sim_time_s: float) -> MarkerArray:
+        """The markers at full state ``x`` for ``case`` (u_star, mounting, chi, r),
+        stamped ``sim_time_s``; the same MarkerArray object every call."""
+        self._apply(self._frame(x, case, sim_time_s))
         return self.array
+
+    def serialized(self, x, case: dict, sim_time_s: float) -> bytes:
+        """The CDR bytes of :meth:`update` (``harvester_sim.logs.cdr.serialize`` of it),
+        written into the previous frame's bytes while the layout stays (the label's
+        length and the transducer's points), otherwise serialised afresh."""
+        frame = self._frame(x, case, sim_time_s)
+        transducer = frame["transducer"]
+        layout = (len(frame["label"].encode()), None if transducer is None
+                  else len(transducer[0]))
+        if layout != self._layout:
+            self._apply(frame)
+            self._template, self._layout = Template(self.array), layout
+            return self._template.bytes()
+        t, s = self._template, frame["stamp"]
+        for i in range(len(self.array.markers)):
+            t.pack(("markers", i, "header", "stamp", "sec"), "iI", s.sec, s.nanosec)
+        for mids, placement in (((MAIN_FILL, MAIN_EDGE), frame["main"]),
+                                ((FLAP_FILL, FLAP_EDGE), frame["flap"])):
+            (px, pz), q = placement.origin, placement.quaternion
+            for mid in mids:
+                t.pack(("markers", mid, "pose", "position", "x"), "7d",
+                       float(px), 0.0, float(pz), *map(float, q))
+        for mid in (ELASTIC_AXIS, HINGE):
+            px, pz = frame[{ELASTIC_AXIS: "elastic_axis", HINGE: "hinge"}[mid]]
+            t.pack(("markers", mid, "pose", "position", "x"), "3d", float(px), 0.0, float(pz))
+        _pack_points(t, PLUNGE, frame["plunge"])
+        if transducer is not None:
+            _pack_points(t, TRANSDUCER, transducer[0])
+            c = transducer[1]
+            t.pack(("markers", TRANSDUCER, "color", "r"), "4f", c.r, c.g, c.b, c.a)
+        label = frame["label"].encode()
+        start = t.at[("markers", LABEL, "text")] + 4
+        t.data[start:start + len(label)] = label
+        return t.bytes()
+
+
+def _pack_points(template: Template, mid: int, points) -> None:
+    """Write the (X, Z) ``points`` of marker ``mid`` (Y = 0) into ``template``."""
+    xyz = [c for p in points for c in (float(p[0]), 0.0, float(p[1]))]
+    template.pack(("markers", mid, "points"), f"{len(xyz)}d", *xyz)

@@ -1,13 +1,16 @@
 """The ``sim`` node: the live harvester marched in real time, published and logged.
 
 ``ros2 run harvester_sim sim`` and ``harvester-sim node`` both run :func:`main`. One
-timer tick asks the pacer how many whole Heun steps the wall clock owes, marches them
-(``LiveMarch``) in pieces, publishing the samples that fell due (``Sampler``) as it goes,
-within a fixed wall-time budget, then the clock and the periodic reports. Parameter
-callbacks validate and build a change (``LiveMarch.candidate``) and stage it; the tick
-applies staged changes before it steps. Everything runs in one executor thread, so a
-service or a change is always handled between two steps, about two tick budgets late at
-most.
+timer, the tick, does the work: it asks the pacer how many whole Heun steps the wall clock
+owes, marches them (``LiveMarch``) in pieces, publishing the samples that fell due
+(``Sampler``) as it goes, then the clock, the markers and the periodic reports when they
+are due, and sets its own next wake-up: the wall time at which the next sample falls due
+(at least MIN_TICK and at most MAX_TICK away; as soon as possible when unpaced). So the
+node wakes once per sample at the defaults (50 a second), not at a fixed rate, and a
+sample is published as soon as it is due. Parameter callbacks validate and build a change
+(``LiveMarch.candidate``) and stage it; the tick applies staged changes before it steps.
+Everything runs in one executor thread (rclpy's EventsExecutor), so a service or a change
+is always handled between two steps, at most one tick late.
 The inputs ``gust`` and ``flap_moment`` (std_msgs/Float64, relative to the namespace; one
 command drives every model marched) are validated, limited and timed out (``Command``)
 and held by the march from its next step on; what the march applies is published on
@@ -29,7 +32,8 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
@@ -46,12 +50,16 @@ from .live import LiveMarch
 from .markers import SectionMarkers, model_offsets
 from .pacing import Pacer, PieceCost
 from .parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
-from .sampling import Sampler
+from .samples import TOPICS as SAMPLE_TOPICS
+from .samples import SamplePublisher
+from .sampling import TOLERANCE, Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
-TICK = 0.005                # wall seconds between ticks
+MIN_TICK = 0.005            # wall seconds: the shortest wait between two paced ticks
+MAX_TICK = 0.02             # ... and the longest: staged changes and timeouts wait at most this
+UNPACED_TICK = 1e-4         # unpaced, the next tick once the executor has served what waits
 TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
-                            # about two ticks; a paced tick's pieces are sized to it
+                            # about one tick; a paced tick's pieces are sized to it
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET / 4     # seconds per piece when unpaced: the budget is overrun by one
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
@@ -67,9 +75,7 @@ SERVICE_QOS = QoSProfile(depth=1000)  # a burst of requests is queued, not dropp
                                       # parameter services)
 ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
 """Parameters rclpy itself declares on every node (TimeSource, TypeDescriptionService)."""
-TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
-          ("joint_states", messages.JointState), ("state", messages.JointState),
-          ("lco", messages.DiagnosticStatus))
+TOPICS = (*SAMPLE_TOPICS, ("lco", messages.DiagnosticStatus))
 """Per-model topics, relative to the namespace (under nfom/ and nrom/ for model both)."""
 
 
@@ -107,6 +113,7 @@ class HarvesterNode(Node):
         self._first_tick = True
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
+        self._next_markers = now
         self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
         self.achieved = (0.0, 0.0)                  # real-time factor, steps per second
         self.sampler = Sampler(self.sample_rate, self.march.sim_time)
@@ -149,9 +156,10 @@ class HarvesterNode(Node):
     def _create_interfaces(self) -> None:
         """Every publisher, service, parameter callback and timer of the node."""
         several = len(self.march.systems) > 1
-        self.pubs = {name: {topic: self.create_publisher(
-            kind, f"{name}/{topic}" if several else topic, SAMPLE_QOS)
-            for topic, kind in TOPICS} for name in self.march.systems}
+        self.samples = SamplePublisher(self, self.march.systems, SAMPLE_QOS)
+        self.lco_pubs = {name: self.create_publisher(
+            messages.DiagnosticStatus, f"{name}/lco" if several else "lco", SAMPLE_QOS)
+            for name in self.march.systems}
         self.inputs_pub = self.create_publisher(messages.JointState, "inputs", SAMPLE_QOS)
         self.command_subs = {name: self.create_subscription(
             messages.Float64, name, self._guarded(
@@ -174,10 +182,8 @@ class HarvesterNode(Node):
             lambda params, message: SetParametersResult(successful=False, reason=message)))
         # steady time: with use_sim_time the node's clock would wait for the /clock it publishes
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(TICK, self._guarded("the tick", self._tick), clock=steady)
-        if self.markers:    # display rate in wall time, apart from the march and its samples
-            self.create_timer(1.0 / self.values["marker_rate"],
-                              self._guarded("the markers", self._publish_markers), clock=steady)
+        self.timer = self.create_timer(MIN_TICK, self._guarded("the tick", self._tick),
+                                       clock=steady)
 
     def _open_log(self, path: str):
         if not path:
@@ -185,9 +191,11 @@ class HarvesterNode(Node):
         config = {**self.values, "package_version": __version__,
                   "node": self.get_fully_qualified_name()}
         log = McapLogger(path, config)
-        for pubs in self.pubs.values():
-            for topic, kind in TOPICS:
+        for name, pubs in self.samples.pubs.items():
+            for topic, kind in SAMPLE_TOPICS:
                 log.add_channel(pubs[topic].topic_name, type_name(kind), SAMPLE_QOS)
+            log.add_channel(self.lco_pubs[name].topic_name,
+                            type_name(messages.DiagnosticStatus), SAMPLE_QOS)
         for pub, _ in self.markers.values():
             log.add_channel(pub.topic_name, type_name(MarkerArray), MARKER_QOS)
         log.add_channel(self.inputs_pub.topic_name, type_name(messages.JointState), SAMPLE_QOS)
@@ -198,16 +206,17 @@ class HarvesterNode(Node):
         log.add_channel("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
         log.write("/parameter_events", messages.parameter_event(
             self.get_fully_qualified_name(), self.values, 0.0, new=True), 0)
+        self.samples.log = log
         return log
 
     def _publish(self, pub, msg, sim_time_s: float) -> None:
-        """Publish ``msg`` and log it at ``sim_time_s``; serialized once when logged."""
+        """Publish ``msg`` (a message, or its CDR bytes) and log it at ``sim_time_s``;
+        serialized once when logged."""
         if self.log is None:
             pub.publish(msg)
             return
-        data = serialize(msg)
+        data = msg if isinstance(msg, bytes) else serialize(msg)
         pub.publish(data)
-        self.log.add_channel(pub.topic_name, type_name(type(msg)))   # known topics: no-op
         self.log.write_serialized(pub.topic_name, data, messages.sim_ns(sim_time_s))
 
     # -- the last line of defence -------------------------------------------------
@@ -302,6 +311,8 @@ class HarvesterNode(Node):
         while self._pending:
             changes, config, systems = self._pending.pop(0)   # a failing change is dropped
             self.march.apply(config, systems)
+            if systems is not None:
+                self.samples.rebuild(self.march.systems)
             self._publish_records()       # before the change, which applies from its step
             self.values.update(changes)
             if any(key in changes for key in ("command_timeout", *INPUT_LIMITS.values())):
@@ -328,28 +339,57 @@ class HarvesterNode(Node):
         self.pacer.rebase(now, self.march.sim_time, rate)
         self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
 
+    def _schedule(self) -> None:
+        """The next tick: when the next sample falls due, when the markers are due, or
+        MAX_TICK from now, whichever comes first (at least MIN_TICK from now); unpaced
+        and running, at once."""
+        now = time.monotonic()
+        running = not (self.paused or self.march.fault)
+        if running and self.pacer.unpaced:
+            delay = UNPACED_TICK
+        else:
+            wake = now + MAX_TICK
+            if running:
+                wake = min(wake, self._sample_due())
+            if self.markers:
+                wake = min(wake, self._next_markers)
+            delay = max(MIN_TICK, wake - now)
+        self.timer.timer_period_ns = round(delay * 1e9)
+        self.timer.reset()
+
+    def _sample_due(self) -> float:
+        """Wall time at which the pacer owes the step of the next sample instant."""
+        march, h = self.march, self.march.step_seconds
+        instant = float(self.sampler.instant(self.sampler.taken))
+        j = max(math.ceil((instant - march.segment_start) / h - TOLERANCE),
+                march.segment_steps + 1)
+        return self.pacer.wall_time(march.segment_start + j * h)
+
     def _on_reset(self, request, response):
         self._apply_pending()
         self.march.reset()
         self._publish_records()
         self.reported_fault = None
         self._rebase()
+        self._schedule()
         response.success = True
         response.message = f"reset to the initial condition at t = {self.march.sim_time:.6f} s"
         self._publish_diagnostics()
         return response
 
     def _on_pause(self, request, response):
-        if self.paused and not request.data:
-            self._rebase()
+        resumed = self.paused and not request.data
         self.paused = bool(request.data)
+        if resumed:
+            self._rebase()
+            self._schedule()
         response.success = True
         response.message = "paused" if self.paused else "running"
         return response
 
     # -- the tick ----------------------------------------------------------------
     def _tick(self) -> None:
-        """Staged changes, the periodic reports, then the march (TICK_BUDGET of it)."""
+        """Staged changes, the periodic reports, the march, the markers; the next tick."""
         if self._first_tick:            # the wall clock starts now: set-up time is not owed
             self._first_tick = False
             self._rebase()
@@ -364,10 +404,16 @@ class HarvesterNode(Node):
             self._publish_diagnostics()
         if not (self.paused or self.march.fault):
             self._march()
+        if self.markers and now >= self._next_markers:
+            # a display rate in wall time, apart from the march and its samples
+            period = 1.0 / self.values["marker_rate"]
+            self._next_markers = max(self._next_markers + period, now)
+            self._publish_markers()
         if self.march.fault and self.reported_fault != self.march.fault:
             self.reported_fault = self.march.fault
             self.get_logger().error(self.march.fault)
             self._publish_diagnostics()
+        self._schedule()
 
     def _march(self) -> None:
         """March the steps owed now in pieces, publishing each piece's samples: unpaced, as
@@ -408,16 +454,7 @@ class HarvesterNode(Node):
         """Publish the first step at or after each sample instant (``Sampler``), once."""
         chosen = self.sampler.select(chunk.segment_start, chunk.step_seconds, chunk.first,
                                      len(chunk))
-        chi, r = self.march.config["chi"], self.march.config["r"]
-        for i in chosen:
-            t, tau = float(chunk.sim_time[i]), float(chunk.tau[i])
-            for name, pubs in self.pubs.items():
-                x = chunk.full[name][i]
-                z = chunk.reduced[name][i] if self.march.systems[name].basis is not None else None
-                self._publish(pubs["voltage"], messages.voltage(x), t)
-                self._publish(pubs["power"], messages.power(x, chi, r), t)
-                self._publish(pubs["joint_states"], messages.joint_states(x, t), t)
-                self._publish(pubs["state"], messages.state(x, z, tau, t), t)
+        self.samples.publish(chunk, chosen, self.march.config["chi"], self.march.config["r"])
 
     def _publish_lco(self) -> None:
         t = self.march.sim_time
@@ -425,10 +462,10 @@ class HarvesterNode(Node):
         case["tau"] = self.march.tau
         report = time.monotonic() - self._last_status >= STATUS_PERIOD
         lines = []
-        for name, pubs in self.pubs.items():
+        for name, pub in self.lco_pubs.items():
             estimate = self.march.lco(name)
             msg = messages.lco(estimate, {"model": name, **case}, self.get_fully_qualified_name())
-            self._publish(pubs["lco"], msg, t)
+            self._publish(pub, msg, t)
             if report and estimate is not None:
                 lines.append(f"{name} alpha {estimate['alpha_deg']:.3f} deg, v {estimate['v']:.4f}, "
                              f"<p> {estimate['mean_power']:.3e}"
@@ -456,7 +493,7 @@ class HarvesterNode(Node):
         case = {k: self.march.config[k] for k in ("u_star", "mounting", "chi", "r")}
         for name, (pub, markers) in self.markers.items():
             x = self.march.systems[name].reconstruct(self.march.states[name])
-            self._publish(pub, markers.update(x, case, t), t)
+            self._publish(pub, markers.serialized(x, case, t), t)
 
     def _publish_diagnostics(self) -> None:
         t = self.march.sim_time
@@ -570,19 +607,21 @@ def main(args: list[str] | None = None) -> int:
         return 2
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    node = None
+    node = executor = None
     try:
         node = HarvesterNode()
-        executor = SingleThreadedExecutor()
+        executor = EventsExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)     # the 10 ms timer wakes it far sooner
+            executor.spin_once(timeout_sec=0.1)     # the tick wakes it far sooner
     except STARTUP_ERRORS as exc:     # a bad configuration, the log path included
         print(f"sim: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except ExternalShutdownException:
         pass
     finally:
+        if executor is not None:
+            executor.shutdown()      # before the node goes: no callback runs on a destroyed node
         if node is not None:
             node.close()
             node.destroy_node()

@@ -35,6 +35,12 @@ class Pacer:
             return math.inf
         return self.sim_anchor + self.rate * (wall_now - self.wall_anchor)
 
+    def wall_time(self, sim_time: float) -> float:
+        """Wall time at which ``sim_time`` is owed (the inverse of :meth:`target`)."""
+        if self.unpaced:
+            raise ValueError("an unpaced march owes no simulated time at a fixed wall time")
+        return self.wall_anchor + (sim_time - self.sim_anchor) / self.rate
+
     def owed_steps(self, wall_now: float, sim_now: float, step_seconds: float) -> int:
         """Whole steps of ``step_seconds`` that keep sim_now at or just below the target."""
         if self.unpaced:

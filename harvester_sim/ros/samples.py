@@ -1,0 +1,99 @@
+"""The node's samples on ``voltage``, ``power``, ``joint_states`` and ``state``: serialised
+once, published and logged as the same bytes.
+
+The messages are those of :mod:`.messages` (the same content, byte for byte), built for
+all the samples of a march piece at once by :class:`~harvester_sim.logs.cdr.Batch`: a
+sample costs four publications of ready CDR bytes and four log appends, not four message
+conversions and serialisations.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..logs.cdr import Batch
+from ..model.system import DELTA, DELTA_DOT, V, XI, XI_DOT
+from . import messages
+
+TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
+          ("joint_states", messages.JointState), ("state", messages.JointState))
+"""The sample topics of a model, in the order a sample publishes them."""
+
+
+class SampleEncoder:
+    """CDR bytes of one model's sample messages (``reduced``: the model's own coordinates
+    are appended to ``state``, as z1..zq, for a reduced model of ``reduced`` states)."""
+
+    def __init__(self, reduced: int | None = None):
+        x = np.zeros(V + 1)
+        z = None if reduced is None else np.zeros(reduced)
+        self.voltage = Batch(messages.voltage(x), {"data": (("data",), 1)})
+        joints = messages.joint_states(x, 0.0)
+        self.joint_states = Batch(joints, {
+            "position": (("position",), len(joints.position)),
+            "velocity": (("velocity",), len(joints.velocity))}, stamped=True)
+        state = messages.state(x, z, 0.0, 0.0)
+        self.state = Batch(state, {"position": (("position",), len(state.position)),
+                                   "effort": (("effort",), 1)}, stamped=True)
+        self.reduced = reduced
+
+    def encode(self, full: np.ndarray, z: np.ndarray | None, tau: np.ndarray,
+               sim_time: np.ndarray, chi: float, r: float) -> list[list[bytes]]:
+        """Per topic of :data:`TOPICS`, the bytes of samples ``full`` (k, 15) (and ``z``
+        (k, q) of a reduced model) at ``tau`` and ``sim_time`` (k,)."""
+        k = len(tau)
+        ns = np.rint(1e9 * np.asarray(sim_time, dtype=float)).astype(np.int64)
+        v = full[:, V]
+        position = full if z is None else np.concatenate([full, z], axis=1)
+        return [self.voltage.encode(k, data=v),
+                self.voltage.encode(k, data=chi * v ** 2 / r),
+                self.joint_states.encode(k, ns, position=full[:, XI:DELTA + 1],
+                                         velocity=full[:, XI_DOT:DELTA_DOT + 1]),
+                self.state.encode(k, ns, position=position, effort=tau)]
+
+
+class SamplePublisher:
+    """The sample publishers of every model, their encoders, and the log they write to.
+
+    Parameters
+    ----------
+    node : the rclpy node that owns the publishers.
+    systems : model name -> its system (``basis`` None for the NFOM).
+    qos : the QoS profile of the sample topics.
+    """
+
+    def __init__(self, node, systems: dict, qos):
+        several = len(systems) > 1
+        self.pubs = {name: {topic: node.create_publisher(
+            kind, f"{name}/{topic}" if several else topic, qos) for topic, kind in TOPICS}
+            for name in systems}
+        self.encoders = {}
+        self.log = None
+        self.rebuild(systems)
+
+    def rebuild(self, systems: dict) -> None:
+        """Encoders for ``systems`` (a reduced model's state carries its q coordinates)."""
+        self.encoders = {name: SampleEncoder(None if s.basis is None else s.n)
+                         for name, s in systems.items()}
+
+    def topic_names(self) -> list[str]:
+        return [pub.topic_name for pubs in self.pubs.values() for pub in pubs.values()]
+
+    def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
+        """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample
+        model by model and topic by topic (the order of :data:`TOPICS`)."""
+        if not len(rows):
+            return
+        tau, t = chunk.tau[rows], chunk.sim_time[rows]
+        encoded = []
+        for name, encoder in self.encoders.items():
+            z = chunk.reduced[name][rows] if encoder.reduced is not None else None
+            pubs = [self.pubs[name][topic] for topic, _ in TOPICS]
+            encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r)))
+        ns = np.rint(1e9 * t).astype(np.int64).tolist()
+        log = self.log
+        for i, stamp in enumerate(ns):
+            for pubs, data in encoded:
+                for pub, topic_data in zip(pubs, data):
+                    pub.publish(topic_data[i])
+                    if log is not None:
+                        log.write_serialized(pub.topic_name, topic_data[i], stamp)
