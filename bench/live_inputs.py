@@ -12,8 +12,8 @@ from __future__ import annotations
 import os
 import time
 
-from harvester_sim.ros.live import LiveMarch
-from harvester_sim.ros.parameters import defaults
+from harvester_sim.live.march import LiveMarch
+from harvester_sim.live.parameters import defaults
 
 STEPS = 20000
 ROUNDS = 5

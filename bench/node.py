@@ -22,8 +22,8 @@ SECONDS = 5.0
 
 def bare_march() -> float:
     """Steps per second of LiveMarch.advance in pieces of 2000 steps (no publishing)."""
-    from harvester_sim.ros.live import LiveMarch
-    from harvester_sim.ros.parameters import defaults
+    from harvester_sim.live.march import LiveMarch
+    from harvester_sim.live.parameters import defaults
     live = LiveMarch(defaults())
     live.advance(0)
     start, steps = time.perf_counter(), 0

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from harvester_sim.ros import node
-from harvester_sim.ros.live import LiveMarch
+from harvester_sim.live.march import LiveMarch
 
 
 def trap(doors: Path, door: str, method, once: bool):

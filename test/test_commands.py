@@ -7,7 +7,7 @@ import math
 from hypothesis import given
 from hypothesis import strategies as st
 
-from harvester_sim.ros.commands import Command
+from harvester_sim.live.commands import Command
 
 values = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                    st.sampled_from([0.1, -0.1, 0.0, -0.0, math.nan, math.inf]))

@@ -188,8 +188,8 @@ def node_samples(sim_time, rate):
 @pytest.fixture(scope="module")
 def both_at_7_5():
     """LiveMarch, model both at U* = 7.5 (reproject), 5000 tau from rest at every step."""
-    from harvester_sim.ros.live import LiveMarch
-    from harvester_sim.ros.parameters import defaults
+    from harvester_sim.live.march import LiveMarch
+    from harvester_sim.live.parameters import defaults
     live = LiveMarch({**defaults(), "model": "both", "u_star": 7.5, "treatment": "reproject"})
     chunk = live.advance(100000)
     return live, chunk
@@ -220,7 +220,7 @@ def test_the_live_estimate_and_the_log_comparison_agree(both_at_7_5):
     """The node's lco estimate (its own history) and compare (on the published samples)
     apply the same rule: the same status, the same cycle to 1e-4."""
     from harvester_sim.logs.compare import settle
-    from harvester_sim.ros.live import HISTORY_TAU
+    from harvester_sim.live.march import HISTORY_TAU
 
     live, chunk = both_at_7_5
     for model in ("nfom", "nrom"):

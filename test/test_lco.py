@@ -12,7 +12,7 @@ import pytest
 from _cli import in_process
 
 from harvester_sim.march import find_lco, find_lcos
-from harvester_sim.march.lco import LCO_KEYS
+from harvester_sim.march.block_march import LCO_KEYS
 from harvester_sim.model import Harvester, nfom
 from harvester_sim.paper_values import Printed, load, printed
 

@@ -383,7 +383,7 @@ def _node_messages():
     """One message of every topic the node logs, as its own functions build them."""
     import numpy as np
     from harvester_sim.ros import messages
-    from harvester_sim.ros.parameters import defaults
+    from harvester_sim.live.parameters import defaults
     x = np.linspace(-0.7, 1.3, 15)
     estimate = {"alpha_deg": 3.0, "xi": 0.13, "delta_deg": 0.37, "v": 0.067, "period": 74.4,
                 "omega": 0.0845, "mean_power": 4.5e-4, "mean_power_ref": 1.8e-5,

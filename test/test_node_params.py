@@ -16,9 +16,9 @@ import yaml
 from harvester_sim.march import initial_state, integrate
 from harvester_sim.model import Harvester, nfom
 from harvester_sim.model.system import ALPHA, V, XI
-from harvester_sim.ros.live import LiveMarch
-from harvester_sim.ros.pacing import Pacer
-from harvester_sim.ros.parameters import BY_NAME, PARAMETERS, check, defaults
+from harvester_sim.live.march import LiveMarch
+from harvester_sim.live.pacing import Pacer
+from harvester_sim.live.parameters import BY_NAME, PARAMETERS, check, defaults
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -262,8 +262,8 @@ def test_warm_up_loads_the_compiled_kernel_and_changes_nothing():
     import subprocess
     import sys
     pytest.importorskip("numba")
-    code = ("from harvester_sim.march import kernel; from harvester_sim.ros.live import LiveMarch;"
-            "from harvester_sim.ros.parameters import defaults;"
+    code = ("from harvester_sim.march import kernel; from harvester_sim.live.march import LiveMarch;"
+            "from harvester_sim.live.parameters import defaults;"
             "live = LiveMarch({**defaults(), 'model': 'both'}); before = len("
             "kernel._advance_compiled.signatures); live.warm_up();"
             "print(before, len(kernel._advance_compiled.signatures), live.tau, live.steps)")

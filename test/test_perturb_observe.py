@@ -10,7 +10,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.ros.perturb_observe import Estimate, PerturbObserve, Tracker, same_r
+from harvester_sim.control.perturb_observe import Estimate, PerturbObserve, Tracker, same_r
 
 reals = st.floats(allow_nan=False, allow_infinity=False)
 
@@ -256,9 +256,9 @@ def test_closed_loop_on_the_live_march_reaches_the_offline_optimum(optima):
     """The tracker on LiveMarch (the sim node's march and lco estimate) with an estimate
     every 2000 tau and commands landing 200 tau late: within 0.1 % of the offline optimum
     power and holding there; then U* = 7.5 and it follows."""
-    from harvester_sim.ros.live import LiveMarch
+    from harvester_sim.live.march import LiveMarch
     from harvester_sim.ros.messages import LCO_KEYS
-    from harvester_sim.ros.parameters import defaults
+    from harvester_sim.live.parameters import defaults
 
     march = LiveMarch({**defaults(), "chi": 1.0, "r": 0.3})
     tracker = Tracker(0.3, 1e-3, 1e3)

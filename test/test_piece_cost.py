@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from harvester_sim.ros.pacing import PieceCost
+from harvester_sim.live.pacing import PieceCost
 
 BUDGET = 0.005
 

@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 
 from _cli import as_command
 from ros_harness import probe, start  # noqa: F401 (fixtures)
-from harvester_sim.ros.live import LiveMarch
-from harvester_sim.ros.parameters import defaults
+from harvester_sim.live.march import LiveMarch
+from harvester_sim.live.parameters import defaults
 
 ROUNDING = 1e-9
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
-from harvester_sim.ros.live import LiveMarch
-from harvester_sim.ros.parameters import defaults
-from harvester_sim.ros.sampling import TOLERANCE, Sampler
+from harvester_sim.live.march import LiveMarch
+from harvester_sim.live.parameters import defaults
+from harvester_sim.live.sampling import TOLERANCE, Sampler
 
 DEFAULTS = {"dt": 0.05, "u_star": 7.0, "omega_alpha": 10.0, "rate": 50.0}
 """config/harvester_sim.yaml: one sample every 28 steps exactly."""

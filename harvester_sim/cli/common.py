@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..ros.parameters import BY_NAME
+from ..live.parameters import BY_NAME
 
 
 def _range(name: str) -> tuple[float, float]:

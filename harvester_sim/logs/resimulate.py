@@ -112,8 +112,8 @@ def resimulate(log, progress=None) -> dict:
     "records", "parameter_changes", "resets"}. ValueError for a log without the records
     (a node that logged no inputs) or one the march cannot follow.
     """
-    from ..ros.live import LiveMarch
-    from ..ros.parameters import defaults
+    from ..live.march import LiveMarch
+    from ..live.parameters import defaults
 
     if INPUTS_TOPIC not in log.topic_channels():
         raise ValueError(f"{log.path}: no {INPUTS_TOPIC} topic: the node that wrote this log "

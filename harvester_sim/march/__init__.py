@@ -15,7 +15,7 @@ def initial_state(system: PolynomialSystem, alpha0: float = 1e-3) -> np.ndarray:
 
 
 from .heun import integrate, integrate_batch, integrate_reference  # noqa: E402
-from .lco import LcoResult, find_lco, find_lcos  # noqa: E402
+from .block_march import LcoResult, find_lco, find_lcos  # noqa: E402
 from .measure import measure_cycle  # noqa: E402
 
 __all__ = ["LcoResult", "find_lco", "find_lcos", "initial_state", "integrate",

@@ -7,7 +7,7 @@ callable ``build(parameter) -> PolynomialSystem``.
 from .continuation import (Bifurcation, Branch, Continuation, branch_from_hopf, orbit_on,
                            point_dict)
 from .hopf import HopfPoint, hopf_point
-from .lco import crosscheck, find_orbit, lco_shooting
+from .case_orbit import crosscheck, find_orbit, lco_shooting
 from .shooting import Orbit, ShootingError, solve
 
 __all__ = ["Bifurcation", "Branch", "Continuation", "HopfPoint", "Orbit", "ShootingError",

@@ -1,7 +1,6 @@
-"""The live harvester: the ``sim`` rclpy node and its ROS-free parts.
+"""The rclpy nodes: ``sim`` (:mod:`.node`), ``mppt`` and ``flap_damper``, with their messages,
+markers and startup.
 
-``live`` (the real-time march of one or two systems), ``pacing`` (wall clock to owed
-simulated time), ``sampling`` (which steps are published) and ``parameters`` (the
-parameter table and its validation) need numpy only; ``messages`` and ``node`` import
-rclpy.
+The ROS-free parts they run live in :mod:`harvester_sim.live` (the live march, pacing,
+sampling, commands, the parameter table) and :mod:`harvester_sim.control` (the control laws).
 """

@@ -31,8 +31,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from . import messages
-from .flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
-from .parameters import Spec, declare, integers_as_doubles, refusal
+from ..control.flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
+from ..live.parameters import Spec, declare, integers_as_doubles, refusal
 from .startup import resolve, run
 
 DEFAULT_STATE, DEFAULT_GAIN = "xi", -0.2666

@@ -28,8 +28,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Float64
 
 from . import messages
-from .parameters import Spec, declare, integers_as_doubles, refusal
-from .perturb_observe import Estimate, Tracker
+from ..live.parameters import Spec, declare, integers_as_doubles, refusal
+from ..control.perturb_observe import Estimate, Tracker
 from .startup import resolve, run
 
 PARAMETERS = (

@@ -41,12 +41,12 @@ from ..logs.cdr import serialize
 from ..logs.writer import McapLogger, type_name
 from ..model.system import INPUT_NAMES
 from . import messages
-from .commands import Command
-from .live import LiveMarch
+from ..live.commands import Command
+from ..live.march import LiveMarch
 from .markers import SectionMarkers, model_offsets
-from .pacing import Pacer, PieceCost
-from .parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
-from .sampling import Sampler
+from ..live.pacing import Pacer, PieceCost
+from ..live.parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
+from ..live.sampling import Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 TICK = 0.005                # wall seconds between ticks

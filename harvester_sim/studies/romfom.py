@@ -35,7 +35,7 @@ NORMALISATION = ("right eigenvectors as LAPACK returns them (unit 2-norm, larges
 
 def march_all(systems, progress=None, **options):
     """find_lcos on any list of systems: one batched march per state dimension."""
-    from ..march.lco import find_lcos
+    from ..march.block_march import find_lcos
 
     results = [None] * len(systems)
     groups: dict[int, list[int]] = {}

@@ -5,7 +5,7 @@ from ..common import add_json, emit
 
 
 def register(sub) -> None:
-    from ...ros.parameters import BY_NAME
+    from ...live.parameters import BY_NAME
     r_range = BY_NAME["r"]
     p = sub.add_parser("optimum-load", help="optimum load r* of the settled LCO power and "
                        "the power curve around it (how flat the optimum is)")

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..common import Progress, add_json, emit
-from .lco import add_march_arguments, march_options
+from .limit_cycles import add_march_arguments, march_options
 
 
 def register(sub) -> None:
