@@ -118,7 +118,8 @@ def test_a_silent_command_returns_to_zero_after_the_timeout(start, probe):
 def test_the_new_parameters_have_typed_ranged_descriptors():
     from rcl_interfaces.msg import ParameterType
 
-    from harvester_sim.live.parameters import BY_NAME, descriptor
+    from harvester_sim.live.parameters import BY_NAME
+    from harvester_sim.ros.descriptors import descriptor
     seed = descriptor(BY_NAME["gust_seed"])
     assert seed.type == ParameterType.PARAMETER_INTEGER
     assert (seed.integer_range[0].from_value, seed.integer_range[0].to_value) == (0, 2**31 - 1)

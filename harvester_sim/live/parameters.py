@@ -3,7 +3,8 @@
 The table drives the ROS declarations (descriptors with ranges and descriptions, so
 ``ros2 param describe`` is useful), the defaults of config/harvester_sim.yaml and the
 validation of a change. ``check`` is ROS-free: it returns the reason a value is refused,
-or None; rclpy adds its own type and range checks before the node's callback runs.
+or None; rclpy adds its own type and range checks before the node's callback runs. The
+descriptors and the declaration on a node are :mod:`harvester_sim.ros.descriptors`.
 """
 from __future__ import annotations
 
@@ -156,16 +157,6 @@ def check(name: str, value) -> str | None:
     return spec.check(value)
 
 
-def integers_as_doubles(params: list, names) -> list:
-    """A pre-set parameters callback's rule: an integer for one of the double parameters
-    ``names`` (``ros2 param set /harvester_sim u_star 7`` sends one) is taken as the double
-    it means, where rclpy would refuse the type before the node could say why."""
-    from rclpy.parameter import Parameter
-
-    return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            if p.name in names and p.type_ == Parameter.Type.INTEGER else p for p in params]
-
-
 def doubles(specs=PARAMETERS) -> frozenset:
     """The names of the double parameters of ``specs``."""
     return frozenset(spec.name for spec in specs if type(spec.default) is float)
@@ -179,45 +170,3 @@ def refusal(changes: dict, by_name: dict) -> str | None:
         if reason:
             return reason
     return None
-
-
-def declare(node, specs) -> dict:
-    """Declare each of ``specs`` on ``node`` with its descriptor (a ``-p`` or parameters
-    file override sets the value); {name: value}. An override of the wrong type, out of
-    range or refused by :meth:`Spec.check` is a ValueError with the reason."""
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-
-    values = {}
-    for spec in specs:
-        try:
-            node.declare_parameter(spec.name, spec.default, descriptor(spec))
-        except InvalidParameterTypeException as exc:
-            raise ValueError(f"parameter {spec.name}: {exc} (write doubles as 0.5)") from None
-        except InvalidParameterValueException as exc:
-            raise ValueError(f"parameter {spec.name}: {exc}") from None
-        values[spec.name] = node.get_parameter(spec.name).value
-        reason = spec.check(values[spec.name])
-        if reason:
-            raise ValueError(reason)
-    return values
-
-
-def descriptor(spec: Spec):
-    """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description)."""
-    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-
-    from rcl_interfaces.msg import IntegerRange
-
-    kind = {float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
-            bool: ParameterType.PARAMETER_BOOL,
-            int: ParameterType.PARAMETER_INTEGER}[type(spec.default)]
-    constraints = spec.constraints or (f"one of {', '.join(spec.listed)}" if spec.choices else "")
-    desc = ParameterDescriptor(name=spec.name, type=kind, description=spec.description,
-                               additional_constraints=constraints, read_only=spec.read_only)
-    if kind == ParameterType.PARAMETER_DOUBLE:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                        to_value=float(spec.high), step=0.0)]
-    elif kind == ParameterType.PARAMETER_INTEGER:
-        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
-                                           step=1)]
-    return desc

@@ -32,7 +32,8 @@ from std_msgs.msg import Float64
 
 from . import messages
 from ..control.flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
-from ..live.parameters import Spec, declare, integers_as_doubles, refusal
+from ..live.parameters import Spec, refusal
+from .descriptors import declare, integers_as_doubles
 from .startup import resolve, run
 
 DEFAULT_STATE, DEFAULT_GAIN = "xi", -0.2666

@@ -28,7 +28,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Float64
 
 from . import messages
-from ..live.parameters import Spec, declare, integers_as_doubles, refusal
+from ..live.parameters import Spec, refusal
+from .descriptors import declare, integers_as_doubles
 from ..control.perturb_observe import Estimate, Tracker
 from .startup import resolve, run
 

@@ -43,9 +43,10 @@ from ..model.system import INPUT_NAMES
 from . import messages
 from ..live.commands import Command
 from ..live.march import LiveMarch
+from .descriptors import descriptor, integers_as_doubles
 from .markers import SectionMarkers, model_offsets
 from ..live.pacing import Pacer, PieceCost
-from ..live.parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
+from ..live.parameters import PARAMETERS, check, defaults, doubles
 from ..live.sampling import Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
