@@ -45,14 +45,15 @@ from ..logs.cdr import serialize
 from ..logs.writer import McapLogger, type_name
 from ..model.system import INPUT_NAMES
 from . import messages
-from .commands import Command
-from .live import LiveMarch
+from ..live.commands import Command
+from ..live.march import LiveMarch
+from .descriptors import descriptor, integers_as_doubles
 from .markers import SectionMarkers, model_offsets
-from .pacing import Pacer, PieceCost
-from .parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
+from ..live.pacing import Pacer, PieceCost
+from ..live.parameters import PARAMETERS, check, defaults, doubles
+from ..live.sampling import TOLERANCE, Sampler
 from .samples import TOPICS as SAMPLE_TOPICS
 from .samples import SamplePublisher
-from .sampling import TOLERANCE, Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 MIN_TICK = 0.005            # wall seconds: the shortest wait between two paced ticks
