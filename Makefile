@@ -10,7 +10,7 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-.PHONY: run test soak bench paper venv dev clean
+.PHONY: run test soak bench bench-smoke paper venv dev clean
 
 venv: $(VENV)/.installed
 dev: $(VENV)/.installed-dev
@@ -35,8 +35,11 @@ test: dev  ## the whole test suite
 soak: dev  ## the node's long soak (~17 min): defaults, changes, as fast as possible
 	$(ROS_ENV) $(BIN)/python test/soak.py $(SOAK_ARGS)
 
-bench: dev  ## speed figures beside their baselines
+bench: dev  ## speed figures beside their baselines (the budgets: bench/node.py, bench/march.py)
 	$(ROS_ENV) $(BIN)/python bench/run.py
+
+bench-smoke: dev  ## every benchmark at tiny sizes: each runs and prints its figures (in make test)
+	$(ROS_ENV) $(BIN)/python bench/run.py --smoke
 
 paper: venv  ## every table and figure of the paper into paper-out/
 	$(BIN)/harvester-sim paper --out paper-out

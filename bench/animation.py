@@ -2,6 +2,7 @@
 from the first one (the section artists, the clock and the scrolling trace axes only)
 beside a full redraw of the figure (the baseline), in the same run, on a two-model log
 marched here (U* = 7, 20 s of simulated time at 50 samples per second)."""
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -15,7 +16,8 @@ from harvester_sim.plots.animation import GifWriter, RunFigure, load_run
 from harvester_sim.reduction import nrom
 from harvester_sim.ros import messages
 
-FRAMES = 40
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
+FRAMES = 4 if SMOKE else 40
 OMEGA_ALPHA, U_STAR, DT = 10.0, 7.0, 0.05
 
 

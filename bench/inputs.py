@@ -25,7 +25,8 @@ from harvester_sim.model import nfom  # noqa: E402
 from harvester_sim.model.turbulence import Dryden  # noqa: E402
 from harvester_sim.reduction import nrom  # noqa: E402
 
-BLOCK = 20000
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
+BLOCK = 2016 if SMOKE else 20000
 OUTPUT_STEP = 28  # Heun steps per sample at U* = 7, omega_alpha = 10, 50 samples/s
 
 

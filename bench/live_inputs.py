@@ -15,8 +15,9 @@ import time
 from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.parameters import defaults
 
-STEPS = 20000
-ROUNDS = 5
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
+STEPS = 2000 if SMOKE else 20000
+ROUNDS = 1 if SMOKE else 5
 VARIANTS = {"no inputs": {}, "held command": {"command": (0.001, 0.01)},
             "dryden": {"gust_model": "dryden"}}
 

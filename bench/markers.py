@@ -14,8 +14,9 @@ import sys
 import time
 from pathlib import Path
 
-SECONDS = float(os.environ.get("BENCH_MARKERS_SECONDS", "15"))
-FRAME_ROUNDS = 2000
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
+SECONDS = 2.0 if SMOKE else float(os.environ.get("BENCH_MARKERS_SECONDS", "15"))
+FRAME_ROUNDS = 100 if SMOKE else 2000
 
 
 def run_node(params: dict, seconds: float) -> dict:
@@ -64,31 +65,35 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def frame_cost() -> float:
-    """Seconds to build, serialise for DDS and for the log one section's MarkerArray."""
+def frame_cost() -> tuple[float, float]:
+    """Seconds per frame of one section's markers: as the node makes them (the frame's
+    bytes patched into the last frame's, published and logged as they are), and the
+    baseline, the MarkerArray built and serialised whole."""
     import numpy as np
-    from rclpy.serialization import serialize_message
 
     from harvester_sim.logs.cdr import serialize
     from harvester_sim.ros.markers import SectionMarkers
-    builder = SectionMarkers("nfom")
-    x = np.zeros(15)
     case = {"u_star": 7.0, "mounting": "plunge", "chi": 0.2, "r": 1.0}
-    start = time.perf_counter()
-    for k in range(FRAME_ROUNDS):
-        x[:3] = 0.1 * np.sin(0.01 * k), 0.05 * np.cos(0.01 * k), 0.01
-        array = builder.update(x, case, 0.01 * k)
-        serialize_message(array)
-        serialize(array)
-    return (time.perf_counter() - start) / FRAME_ROUNDS
+    costs = []
+    for frame in (lambda b, x, t: b.serialized(x, case, t),
+                  lambda b, x, t: serialize(b.update(x, case, t))):
+        builder, x = SectionMarkers("nfom"), np.zeros(15)
+        start = time.process_time()
+        for k in range(FRAME_ROUNDS):
+            x[:3] = 0.1 * np.sin(0.01 * k), 0.05 * np.cos(0.01 * k), 0.01
+            frame(builder, x, 0.01 * k)
+        costs.append((time.process_time() - start) / FRAME_ROUNDS)
+    return costs[0], costs[1]
 
 
 def main():
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores shared); model both, "
           f"{SECONDS:g} s per setting")
-    per_frame = frame_cost()
-    print(f"  one section's markers: build + DDS + log serialisation {1e3 * per_frame:.2f} ms "
-          f"-> {100 * 2 * 30 * per_frame:.1f} % of one core at 30 Hz for two sections")
+    per_frame, whole = frame_cost()
+    print(f"  one section's markers: {1e3 * per_frame:.3f} ms of CPU a frame (patched bytes, "
+          f"serialised once) -> {100 * 2 * 30 * per_frame:.2f} % of one core at 30 Hz for two "
+          f"sections; built and serialised whole {1e3 * whole:.3f} ms (ratio "
+          f"{whole / per_frame:.1f}x)")
     for label, rtf in (("real time", 1.0), ("as fast as possible", 0.0)):
         base = run_node({"model": "both", "real_time_factor": rtf, "marker_rate": 0.0}, SECONDS)
         with_markers = run_node({"model": "both", "real_time_factor": rtf, "marker_rate": 30.0},

@@ -1,23 +1,253 @@
-"""Speed of the ``sim`` node as fast as possible, against its bare march.
+"""The live node's budgets, each printed beside a baseline measured in the same run.
 
-Prints, in one run, for the defaults of config/harvester_sim.yaml at real_time_factor 0:
-steps, tau and samples per wall second and the wall time of a tick (median, p99, max),
-with the log disabled, with the MCAP log, and at 1000 samples per simulated second; the
-baseline is ``LiveMarch.advance`` alone in the same process (no publishing), so the ratio
-is what publishing, logging and the bounded tick cost. The node runs in this process on
-its own executor (DDS on loopback: set ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE).
+1. **CPU at real time** (budget: 5 % of a core). ``sim`` at the exact defaults
+   (config/harvester_sim.yaml: markers at 30 Hz, the MCAP log on) with one subscriber to
+   ``voltage`` in another process, over WINDOW seconds, beside a probe: a bare rclpy
+   process on the same executor with one timer at the sample period (20 ms) publishing one
+   Float64 to its own subscriber, measured in the same window. Also the node's resident
+   memory, and what importing it costs.
+2. **As fast as possible** (budget: 150 000 steps/s, 3x the 44 000 of the node before;
+   0.7 of the ceiling). ``sim`` at real_time_factor 0 with the log (nfom, U* = 7), its
+   steps per second from its /diagnostics, beside the ceiling: a bare rclpy process that
+   publishes and logs the same four messages per sample (ready CDR bytes, the same
+   logger) as fast as it can. Then with ``log_path: ''`` beside ``LiveMarch.advance`` alone.
+3. **A fleet** (budget: 0 missed deadlines, every due sample). FLEET harvesters at the
+   defaults, each namespaced (``-r __ns:=/wingN``), for FLEET_SECONDS at real time; another
+   process receives every wing's ``joint_states``; the total CPU and memory.
 
-Run: ``.venv/bin/python bench/node.py`` (about 20 s).
+Needs DDS on loopback with an own domain (``make bench`` sets ROS_DOMAIN_ID,
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). ``BENCH_SMOKE=1``: tiny sizes (a few seconds
+each, two harvesters), every figure still printed. The machine's load is printed beside
+the figures: CPU shares and rates move with it, ratios less.
 """
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
 import tempfile
+import textwrap
 import time
+from pathlib import Path
 
-import numpy as np
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"
+WINDOW = 3.0 if SMOKE else 60.0          # seconds of a CPU or rate measurement
+WARM_UP = 1.0 if SMOKE else 10.0         # seconds after the first report before measuring
+FLEET = 2 if SMOKE else 10
+FLEET_SECONDS = 6.0 if SMOKE else 300.0
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULTS = ROOT / "config" / "harvester_sim.yaml"
+SIM = [sys.executable, "-c", "import sys; from harvester_sim.ros.node import main; "
+       "sys.exit(main())"]
 
-SECONDS = 5.0
+SUBSCRIBER = textwrap.dedent("""
+    import signal, sys, rclpy
+    from rclpy.experimental.events_executor import EventsExecutor
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64
+    from sensor_msgs.msg import JointState
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("bench_subscriber")
+    kind, topics = sys.argv[1], sys.argv[2:]
+    stamps = {t: [] for t in topics}
+    for t in topics:
+        if kind == "Float64":
+            node.create_subscription(Float64, t, lambda m, t=t: stamps[t].append(0), QoSProfile(depth=100))
+        else:
+            node.create_subscription(JointState, t, lambda m, t=t: stamps[t].append(
+                m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec), QoSProfile(depth=100))
+    stop = []
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    print("ready", flush=True)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    for t in topics:
+        print(t, " ".join(map(str, stamps[t])), flush=True)
+""")
+
+PROBE = textwrap.dedent("""
+    import signal, rclpy
+    from rclpy.clock import Clock, ClockType
+    from rclpy.experimental.events_executor import EventsExecutor
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("bench_probe")
+    pub = node.create_publisher(Float64, "probe_voltage", QoSProfile(depth=100))
+    node.create_timer(0.02, lambda: pub.publish(Float64(data=1.0)),
+                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+    stop = []
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+""")
+
+CEILING = textwrap.dedent("""
+    import sys, tempfile, time
+    import numpy as np, rclpy
+    from rclpy.qos import QoSProfile
+    from harvester_sim.logs.writer import McapLogger, type_name
+    from harvester_sim.ros.samples import TOPICS, SampleEncoder
+    seconds, batch = float(sys.argv[1]), 100
+    rclpy.init()
+    node = rclpy.create_node("bench_ceiling")
+    qos = QoSProfile(depth=100)
+    pubs = [node.create_publisher(kind, "ceiling/" + topic, qos) for topic, kind in TOPICS]
+    with tempfile.TemporaryDirectory() as tmp:
+        log = McapLogger(tmp + "/ceiling.mcap", {})
+        for pub, (_, kind) in zip(pubs, TOPICS):
+            log.add_channel(pub.topic_name, type_name(kind), qos)
+        encoder, rng = SampleEncoder(), np.random.default_rng(0)
+        samples, start, cpu, t = 0, time.perf_counter(), time.process_time(), 0.0
+        while time.perf_counter() - start < seconds:
+            full = rng.normal(size=(batch, 15))
+            times = t + 0.02 * np.arange(batch)
+            t += 0.02 * batch
+            encoded = encoder.encode(full, None, 7.0 * 10.0 * times, times, 0.2, 1.0)
+            for i, ns in enumerate(np.rint(1e9 * times).astype(np.int64).tolist()):
+                for pub, data in zip(pubs, encoded):
+                    pub.publish(data[i])
+                    log.write_serialized(pub.topic_name, data[i], ns)
+            samples += batch
+        rate = samples / (time.perf_counter() - start)
+        cpu = (time.process_time() - cpu) / samples
+        log.close()
+    print(rate, cpu)
+""")
+
+
+def load() -> str:
+    return f"load average {os.getloadavg()[0]:.2f}"
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def start(args, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen(args, stdin=subprocess.DEVNULL, text=True, **kwargs)
+
+
+def stop(*procs: subprocess.Popen) -> None:
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def subscriber(kind: str, topics) -> subprocess.Popen:
+    proc = start([sys.executable, "-c", SUBSCRIBER, kind, *topics], stdout=subprocess.PIPE)
+    assert proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+def received(proc: subprocess.Popen) -> dict[str, list[int]]:
+    """{topic: [stamps]} printed by a subscriber when it stops."""
+    stop(proc)
+    out = {}
+    for line in proc.stdout.read().splitlines():
+        topic, *stamps = line.split(" ")
+        out[topic] = [int(s) for s in stamps if s]
+    return out
+
+
+def sim(tmp: str, name: str, *ros_args: str) -> subprocess.Popen:
+    return start([*SIM, "--ros-args", "--params-file", str(DEFAULTS),
+                  "-p", f"log_path:={tmp}/{name}", *ros_args],
+                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+class Diagnostics:
+    """The march status of every sim on the domain, as last received (by node name)."""
+
+    def __init__(self):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.experimental.events_executor import EventsExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("bench_diagnostics", context=self.context)
+        self.latest: dict[str, tuple[float, dict]] = {}
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on, 100)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on(self, msg) -> None:
+        for status in msg.status:
+            if status.name == "harvester_sim: march":
+                self.latest[status.hardware_id] = (time.monotonic(),
+                                                   {kv.key: kv.value for kv in status.values})
+
+    def spin(self, seconds: float, until=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not (until and until()):
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def real_time_cpu(tmp: str, diagnostics: Diagnostics) -> dict:
+    """Item 1: the node's and the probe's CPU in one window, the node's memory."""
+    node_sub = subscriber("Float64", ["voltage"])
+    probe_sub = subscriber("Float64", ["probe_voltage"])
+    node = sim(tmp, "defaults")
+    probe = start([sys.executable, "-c", PROBE])
+    diagnostics.spin(120.0, until=lambda: "/harvester_sim" in diagnostics.latest)
+    diagnostics.spin(WARM_UP)
+    c0, p0, t0 = cpu_seconds(node.pid), cpu_seconds(probe.pid), time.monotonic()
+    diagnostics.spin(WINDOW)
+    wall = time.monotonic() - t0
+    out = {"node": 100 * (cpu_seconds(node.pid) - c0) / wall,
+           "probe": 100 * (cpu_seconds(probe.pid) - p0) / wall, "rss": rss_mb(node.pid)}
+    stop(node, probe)
+    out["received"] = len(received(node_sub).get("voltage", []))
+    received(probe_sub)
+    return out
+
+
+def fast(tmp: str, diagnostics: Diagnostics, name: str, *ros_args: str) -> tuple[float, float]:
+    """(steps per second, CPU seconds per step) of sim at real_time_factor 0 over WINDOW,
+    from its /diagnostics."""
+    node = sim(tmp, name, "-r", f"__node:={name}", "-p", "real_time_factor:=0.0",
+               "-p", "marker_rate:=0.0", *ros_args)
+    key = f"/{name}"
+    try:
+        diagnostics.spin(60.0, until=lambda: key in diagnostics.latest)
+        diagnostics.spin(WARM_UP / 2)
+        t0, first = diagnostics.latest[key]
+        c0 = cpu_seconds(node.pid)
+        diagnostics.spin(WINDOW)
+        c1 = cpu_seconds(node.pid)
+        t1, last = diagnostics.latest[key]
+        steps = float(last["steps"]) - float(first["steps"])
+        # the CPU window is the spin's, the steps' the reports': close enough at WINDOW
+        return steps / (t1 - t0), (c1 - c0) / steps
+    finally:
+        stop(node)
 
 
 def bare_march() -> float:
@@ -25,76 +255,100 @@ def bare_march() -> float:
     from harvester_sim.live.march import LiveMarch
     from harvester_sim.live.parameters import defaults
     live = LiveMarch(defaults())
-    live.advance(0)
-    start, steps = time.perf_counter(), 0
-    while time.perf_counter() - start < SECONDS:
+    live.warm_up()
+    begin, steps = time.perf_counter(), 0
+    while time.perf_counter() - begin < min(WINDOW, 10.0):
         steps += len(live.advance(2000))
-    return steps / (time.perf_counter() - start)
+    return steps / (time.perf_counter() - begin)
 
 
-def node_run(*ros_args: str) -> dict:
-    """The node at real_time_factor 0 for SECONDS: rates and tick times."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
+def fleet(tmp: str, diagnostics: Diagnostics) -> dict:
+    """Item 3: FLEET namespaced harvesters at the defaults, every wing's samples counted."""
+    wings = [f"/wing{k}" for k in range(FLEET)]
+    listener = subscriber("JointState", [f"{w}/joint_states" for w in wings])
+    nodes = [sim(tmp, w.strip("/"), "-r", f"__ns:={w}") for w in wings]
+    keys = [f"{w}/harvester_sim" for w in wings]
+    diagnostics.spin(120.0, until=lambda: all(k in diagnostics.latest for k in keys))
+    diagnostics.spin(WARM_UP)
+    c0, t0 = sum(cpu_seconds(n.pid) for n in nodes), time.monotonic()
+    diagnostics.spin(FLEET_SECONDS)
+    wall = time.monotonic() - t0
+    cpu = 100 * (sum(cpu_seconds(n.pid) for n in nodes) - c0) / wall
+    rss = sum(rss_mb(n.pid) for n in nodes)
+    missed = sum(int(diagnostics.latest[k][1]["missed_deadlines"]) for k in keys)
+    stop(*nodes)
+    stamps = received(listener)
+    due = got = 0
+    for w in wings:
+        s = sorted(set(stamps.get(f"{w}/joint_states", [])))
+        if s:   # every instant k / 50 s between the first and the last sample received
+            due += round((s[-1] - s[0]) * 50 / 1e9) + 1
+            got += len(s)
+    return {"cpu": cpu, "rss": rss, "missed": missed, "due": due, "received": got}
 
-    from harvester_sim.ros.node import HarvesterNode
-    ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO,
-               args=["sim", "--ros-args", "-p", "real_time_factor:=0.0", *ros_args])
-    node = HarvesterNode(context=ctx)
-    ticks = []
-    (timer,) = node.timers
-    tick = timer.callback
 
-    def timed():
-        t0 = time.perf_counter()
-        tick()
-        ticks.append(time.perf_counter() - t0)
-    timer.callback = timed
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    published = []
-    count = node.pubs["nfom"]["voltage"].publish
-
-    def counted(msg):
-        published.append(1)
-        count(msg)
-    node.pubs["nfom"]["voltage"].publish = counted
-    start = time.perf_counter()
-    steps0, tau0 = node.march.steps, node.march.tau
-    while time.perf_counter() - start < SECONDS:
-        executor.spin_once(timeout_sec=0.1)
-    wall = time.perf_counter() - start
-    out = {"steps": (node.march.steps - steps0) / wall, "tau": (node.march.tau - tau0) / wall,
-           "samples": len(published) / wall, "ticks_ms": 1e3 * np.array(ticks[5:])}
-    node.close()
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
+def import_costs() -> list[tuple[str, float]]:
+    """Resident memory after importing each layer in a fresh interpreter."""
+    steps = [("python", "pass"), ("numpy, scipy", "import numpy, scipy.linalg"),
+             ("rclpy and the messages", "import rclpy, sensor_msgs.msg, visualization_msgs.msg"),
+             ("harvester_sim.ros.node", "import harvester_sim.ros.node")]
+    out, code = [], ""
+    for name, line in steps:
+        code += line + "\n"
+        probe = code + ("import re\nprint(re.search(r'VmRSS:\\s+(\\d+)', "
+                        "open('/proc/self/status').read()).group(1))")
+        kb = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                            check=True).stdout
+        out.append((name, int(kb) / 1024))
     return out
 
 
-def main() -> None:
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    print(f"load average {os.getloadavg()[0]:.2f}")
-    base = bare_march()
-    print(f"baseline: LiveMarch.advance alone       {base:10.0f} steps/s")
+def main() -> int:
+    print(f"bench/node.py: {os.cpu_count()} CPUs, {load()}{' (smoke sizes)' if SMOKE else ''}")
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [("node, log disabled", ["-p", "log_path:=''"]),
-                 ("node, MCAP log", ["-p", f"log_path:={tmp}/a.mcap"]),
-                 ("node, MCAP log, 1000 samples/s", ["-p", f"log_path:={tmp}/b.mcap",
-                                                     "-p", "sample_rate:=1000.0"])]
-        for name, args in cases:
-            r = node_run(*args)
-            t = r["ticks_ms"]
-            print(f"{name:38s} {r['steps']:10.0f} steps/s ({r['steps'] / base:.2f} of the "
-                  f"baseline), {r['tau']:6.0f} tau/s, {r['samples']:7.0f} samples/s; tick "
-                  f"median {np.median(t):.1f} ms, p99 {np.percentile(t, 99):.1f}, "
-                  f"max {t.max():.1f}")
-    print(f"load average {os.getloadavg()[0]:.2f}")
+        diagnostics = Diagnostics()
+        r = real_time_cpu(tmp, diagnostics)
+        print(f"\n1. real time, the exact defaults (markers 30 Hz, log on, a subscriber to "
+              f"voltage), {WINDOW:g} s")
+        print(f"   node  {r['node']:6.2f} % of a core (budget 5 %), {r['rss']:.0f} MB resident, "
+              f"{r['received']} voltage samples received")
+        print(f"   probe {r['probe']:6.2f} % of a core (one 20 ms timer publishing one Float64)"
+              f"   node / probe {r['node'] / r['probe']:.2f}")
+        for name, mb in import_costs():
+            print(f"   resident after importing {name:24} {mb:6.0f} MB")
+        print(f"   {load()}")
+
+        try:
+            proc = start([sys.executable, "-c", CEILING, str(WINDOW)], stdout=subprocess.PIPE)
+            ceiling, ceiling_cpu = map(float, proc.communicate()[0].split())
+            logged, logged_cpu = fast(tmp, diagnostics, "fast_logged")
+            bare = bare_march()
+            unlogged, _ = fast(tmp, diagnostics, "fast_unlogged", "-p", "log_path:=''")
+            per_sample = 7.0 * 10.0 / 50.0 / 0.05      # steps per sample at the defaults
+            print(f"\n2. as fast as possible (nfom, U* = 7, markers off), {WINDOW:g} s")
+            print(f"   node, MCAP log     {logged:9.0f} steps/s = {logged / per_sample:7.0f} "
+                  f"samples/s (budget 150 000 steps/s), {1e6 * logged_cpu * per_sample:.0f} us "
+                  f"of CPU a sample")
+            print(f"   ceiling            {ceiling * per_sample:9.0f} steps/s = {ceiling:7.0f} "
+                  f"samples/s: bare rclpy publishing and logging the same messages"
+                  f", {1e6 * ceiling_cpu:.0f} us of CPU a sample")
+            print(f"   node / ceiling {logged / per_sample / ceiling:.2f} in rate, "
+                  f"{ceiling_cpu / (logged_cpu * per_sample):.2f} in CPU a sample (budget 0.7)")
+            print(f"   node, log disabled {unlogged:9.0f} steps/s   bare LiveMarch.advance "
+                  f"{bare:9.0f} steps/s   node / bare {unlogged / bare:.2f}")
+            print(f"   {load()}")
+
+            f = fleet(tmp, diagnostics)
+            print(f"\n3. {FLEET} harvesters at the defaults, namespaced, {FLEET_SECONDS:g} s")
+            print(f"   {f['missed']} missed deadlines (budget 0), {f['received']} of {f['due']} "
+                  f"due samples received in another process")
+            print(f"   total CPU {f['cpu']:.1f} % of a core ({f['cpu'] / FLEET:.2f} % a harvester),"
+                  f" {f['rss']:.0f} MB resident in all")
+            print(f"   {load()}")
+        finally:
+            diagnostics.close()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

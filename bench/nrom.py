@@ -1,6 +1,7 @@
 """NROM cost (paper Section 5.5): the four-state march beside the fifteen-state one over
 1000 tau, in the same run, with the cost of building the reduced model and of the
 cubic term in its three forms (structured springs, symmetric C_r, dense (2m)^4)."""
+import os
 import sys
 from pathlib import Path
 
@@ -15,7 +16,9 @@ from harvester_sim.reduction import nrom, reduced_cubic
 from harvester_sim.reduction.nrom import _reduction
 
 CASE = Harvester("plunge", 0.2, 1.0)
-STEPS = 20000   # 1000 tau at dtau = 0.05
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
+STEPS = 2000 if SMOKE else 20000   # 1000 tau at dtau = 0.05
+CALLS = 50 if SMOKE else 1000
 
 
 def march_time(system):
@@ -25,7 +28,7 @@ def march_time(system):
 
 
 def main():
-    print(f"march over 1000 tau ({STEPS} Heun steps), U* = 7.5, best of 5")
+    print(f"march over {STEPS // 20} tau ({STEPS} Heun steps), U* = 7.5, best of 5")
     t_full = march_time(nfom(7.5, harvester=CASE))
     print(f"  {'NFOM (15 states)':26} {1e3 * t_full:8.2f} ms   baseline")
     for treatment in ("reproject", "expand"):
@@ -44,7 +47,7 @@ def main():
     print(f"  rebuild at a new U* (cached basis)           {1e3 * t_warm:8.3f} ms   "
           f"cold/warm = {t_cold / t_warm:5.1f}")
 
-    print("cubic term, 1000 evaluations of a batch of 64 states")
+    print(f"cubic term, {CALLS} evaluations of a batch of 64 states")
     rng = np.random.default_rng(0)
     for spec in ("critical,second", "critical,second,flap,electrical", "full"):
         system = nrom(7.5, CASE, basis=spec)
@@ -58,9 +61,9 @@ def main():
             mono = (z[:, :, None, None] * z[:, None, :, None] * z[:, None, None, :]).reshape(64, -1)
             return mono @ dense.T
         assert np.allclose(dense_term(), system.nonlinear(z), rtol=1e-10, atol=1e-14)
-        t_struct = best_of(lambda: [system.nonlinear(z) for _ in range(1000)], repeat=3)
-        t_sym = best_of(lambda: [cubic(z) for _ in range(1000)], repeat=3)
-        t_dense = best_of(lambda: [dense_term() for _ in range(1000)], repeat=3)
+        t_struct = best_of(lambda: [system.nonlinear(z) for _ in range(CALLS)], repeat=3)
+        t_sym = best_of(lambda: [cubic(z) for _ in range(CALLS)], repeat=3)
+        t_dense = best_of(lambda: [dense_term() for _ in range(CALLS)], repeat=3)
         print(f"  q = {system.n:2d}: matrix-free C_r build {1e3 * t_build:7.2f} ms; "
               f"dense {1e3 * t_dense:7.1f} ms, symmetric {1e3 * t_sym:6.1f} ms "
               f"(dense/symmetric {t_dense / t_sym:5.1f}), structured {1e3 * t_struct:6.1f} ms "

@@ -15,6 +15,7 @@ exactness, stability and bifurcations more than speed. Run: ``.venv/bin/python b
 """
 from __future__ import annotations
 
+import os
 import time
 
 from harvester_sim.march import find_lco, find_lcos
@@ -22,6 +23,8 @@ from harvester_sim.model import Harvester, nfom
 from harvester_sim.orbits import branch_from_hopf, lco_shooting
 
 PLUNGE = Harvester("plunge", 0.2, 1.0)
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
+END = (6.45, 6.4) if SMOKE else (8.5, 8.05)     # branch ends: NFOM, NROM
 
 
 def timed(fn):
@@ -53,10 +56,10 @@ def main() -> None:
     branch_from_hopf(build, 6.32, switch=False)
     find_lco(build(7.0), max_blocks=2)
 
-    branch_line("NFOM branch 6.31 -> 8.50", build, 8.5, max_dp=0.045)
+    branch_line(f"NFOM branch 6.31 -> {END[0]:.2f}", build, END[0], max_dp=0.045)
     from harvester_sim.reduction import nrom
     aexp = lambda u: nrom(u, PLUNGE, treatment="expand")
-    branch_line("NROM Eq. (aexp) branch -> 8.05 (switching at SB and PD)", aexp, 8.05,
+    branch_line(f"NROM Eq. (aexp) branch -> {END[1]:.2f} (switching at SB and PD)", aexp, END[1],
                 max_dp=0.04, max_depth=2)
 
     cold, t_cold = timed(lambda: lco_shooting(build(7.0)))

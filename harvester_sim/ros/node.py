@@ -41,7 +41,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from .. import __version__
-from ..logs.cdr import serialize
+from ..logs.cdr import Template, serialize
 from ..logs.writer import McapLogger, type_name
 from ..model.system import INPUT_NAMES
 from . import messages
@@ -59,10 +59,12 @@ from .startup import STARTUP_ERRORS, init, one_line, quiet
 MIN_TICK = 0.005            # wall seconds: the shortest wait between two paced ticks
 MAX_TICK = 0.02             # ... and the longest: staged changes and timeouts wait at most this
 UNPACED_TICK = 1e-4         # unpaced, the next tick once the executor has served what waits
-TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
+TICK_BUDGET = 0.01          # wall seconds of marching per unpaced tick: a request waits
                             # about one tick; a paced tick's pieces are sized to it
+FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast as possible
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
-PIECE = TICK_BUDGET / 4     # seconds per piece when unpaced: the budget is overrun by one
+PIECE = TICK_BUDGET / 2     # seconds per piece when unpaced: the budget is overrun by one
+                            # (long pieces: a piece's own cost is ~0.1 ms)
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
@@ -109,6 +111,7 @@ class HarvesterNode(Node):
         self.pacer = Pacer(self.rtf, now, self.march.sim_time)
         self.cost = PieceCost()                     # of a march piece, published, in CPU time
         self.missed = 0
+        self.ticks = 0                  # wake-ups of the tick (once per sample at the defaults)
         self.lag_steps = self.max_lag_steps = 0.0
         self._last_missed = -math.inf
         self._first_tick = True
@@ -167,6 +170,7 @@ class HarvesterNode(Node):
                 f"the {name} subscription", lambda msg, name=name: self._on_command(name, msg)),
             COMMAND_QOS) for name in INPUT_NAMES}
         self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
+        self._clock = Template(messages.clock(0.0))      # once per tick: patched, not built
         self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
         self.markers = self._create_markers()
         self.create_service(Trigger, "~/reset", self._guarded("~/reset", self._on_reset,
@@ -183,8 +187,8 @@ class HarvesterNode(Node):
             lambda params, message: SetParametersResult(successful=False, reason=message)))
         # steady time: with use_sim_time the node's clock would wait for the /clock it publishes
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(MIN_TICK, self._guarded("the tick", self._tick),
-                                       clock=steady)
+        self.tick = self._guarded("the tick", self._tick)
+        self.timer = self.create_timer(MIN_TICK, self.tick, clock=steady)
 
     def _open_log(self, path: str):
         if not path:
@@ -341,9 +345,10 @@ class HarvesterNode(Node):
         self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
 
     def _schedule(self) -> None:
-        """The next tick: when the next sample falls due, when the markers are due, or
-        MAX_TICK from now, whichever comes first (at least MIN_TICK from now); unpaced
-        and running, at once."""
+        """The next tick: when the next sample falls due, or MAX_TICK from now, whichever
+        comes first (at least MIN_TICK from now); unpaced and running, at once. A marker
+        frame rides on the sample tick that follows it within a frame period (a tick of
+        its own otherwise), so that at the defaults the node wakes once per sample."""
         now = time.monotonic()
         running = not (self.paused or self.march.fault)
         if running and self.pacer.unpaced:
@@ -353,10 +358,17 @@ class HarvesterNode(Node):
             if running:
                 wake = min(wake, self._sample_due())
             if self.markers:
-                wake = min(wake, self._next_markers)
+                slack = 1.0 / self.values["marker_rate"] if running else 0.0
+                if self._next_markers + slack < wake:
+                    wake = self._next_markers
             delay = max(MIN_TICK, wake - now)
         self.timer.timer_period_ns = round(delay * 1e9)
         self.timer.reset()
+
+    @property
+    def flat_out(self) -> bool:
+        """Marching as fast as possible: the spin loop may call :attr:`tick` at once."""
+        return self.pacer.unpaced and not (self.paused or self.march.fault)
 
     def _sample_due(self) -> float:
         """Wall time at which the pacer owes the step of the next sample instant."""
@@ -391,6 +403,7 @@ class HarvesterNode(Node):
     # -- the tick ----------------------------------------------------------------
     def _tick(self) -> None:
         """Staged changes, the periodic reports, the march, the markers; the next tick."""
+        self.ticks += 1
         if self._first_tick:            # the wall clock starts now: set-up time is not owed
             self._first_tick = False
             self._rebase()
@@ -408,7 +421,8 @@ class HarvesterNode(Node):
         if self.markers and now >= self._next_markers:
             # a display rate in wall time, apart from the march and its samples
             period = 1.0 / self.values["marker_rate"]
-            self._next_markers = max(self._next_markers + period, now)
+            # the next frame on the frame grid, frames missed while behind skipped
+            self._next_markers += period * (math.floor((now - self._next_markers) / period) + 1)
             self._publish_markers()
         if self.march.fault and self.reported_fault != self.march.fault:
             self.reported_fault = self.march.fault
@@ -442,7 +456,10 @@ class HarvesterNode(Node):
             if wall >= (TICK_BUDGET if self.pacer.unpaced else TICK_WALL_LIMIT):
                 break
         if marched:
-            self._publish(self.clock_pub, messages.clock(self.march.sim_time), self.march.sim_time)
+            t = self.march.sim_time
+            stamp = messages.stamp(t)
+            self._clock.pack(("clock", "sec"), "iI", stamp.sec, stamp.nanosec)
+            self._publish(self.clock_pub, self._clock.bytes(), t)
             self._marched = (time.monotonic(), self.march.sim_time, self.march.steps)
         if not self.pacer.unpaced and not self.march.fault:
             if owed > 0:
@@ -528,7 +545,7 @@ class HarvesterNode(Node):
             "real_time_factor": self.rtf, "achieved_real_time_factor": self.achieved[0],
             "steps_per_second": self.achieved[1], "step_seconds": self.march.step_seconds,
             "lag_steps": self.lag_steps, "max_lag_steps": self.max_lag_steps,
-            "missed_deadlines": self.missed, "paused": self.paused,
+            "missed_deadlines": self.missed, "ticks": self.ticks, "paused": self.paused,
             "parameter_changes_accepted": self.accepted,
             "parameter_changes_applied": self.applied, "internal_errors": self.internal_errors,
             **config}, fqn)]
@@ -614,7 +631,14 @@ def main(args: list[str] | None = None) -> int:
         executor = EventsExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)     # the tick wakes it far sooner
+            if node.flat_out:
+                # as fast as possible: serve what waits, then march on without waiting
+                # for the timer (a wake-up per tick costs a time slice on a loaded machine)
+                for _ in range(FLAT_OUT_EVENTS):
+                    executor.spin_once(timeout_sec=0.0)
+                node.tick()
+            else:
+                executor.spin_once(timeout_sec=0.1)     # the tick wakes it far sooner
     except STARTUP_ERRORS as exc:     # a bad configuration, the log path included
         print(f"sim: error: {one_line(exc)}", file=sys.stderr)
         return 2

@@ -1,0 +1,73 @@
+"""Property tests of what the node serialises once per message: the batched sample bytes
+(:class:`harvester_sim.ros.samples.SampleEncoder`) and the patched marker frames
+(:meth:`harvester_sim.ros.markers.SectionMarkers.serialized`), each against the message
+built field by field (:mod:`harvester_sim.ros.messages`) and serialised by rclpy, and
+against an independent CDR writer (rosbags)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+pytest.importorskip("rclpy")
+
+from harvester_sim.logs.cdr import serialize  # noqa: E402
+from harvester_sim.model.system import V  # noqa: E402
+from harvester_sim.ros import messages  # noqa: E402
+from harvester_sim.ros.markers import SectionMarkers  # noqa: E402
+from harvester_sim.ros.samples import TOPICS, SampleEncoder  # noqa: E402
+
+FINITE = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=True)
+TIME = st.floats(0.0, 1e7, allow_nan=False)
+SETTINGS = settings(max_examples=100, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@pytest.fixture(scope="module")
+def store():
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+@SETTINGS
+@given(rows=st.integers(1, 6), reduced=st.sampled_from([None, 4, 6]), data=st.data(),
+       chi=st.floats(0.0, 5.0), r=st.floats(1e-3, 1e3))
+def test_sample_bytes_are_the_messages_bytes(store, rows, reduced, data, chi, r):
+    full = np.array(data.draw(st.lists(st.lists(FINITE, min_size=V + 1, max_size=V + 1),
+                                       min_size=rows, max_size=rows)))
+    z = None if reduced is None else np.array(data.draw(st.lists(
+        st.lists(FINITE, min_size=reduced, max_size=reduced), min_size=rows, max_size=rows)))
+    tau = np.array(data.draw(st.lists(TIME, min_size=rows, max_size=rows)))
+    t = np.array(data.draw(st.lists(TIME, min_size=rows, max_size=rows)))
+    encoded = SampleEncoder(reduced).encode(full, z, tau, t, chi, r)
+    for i in range(rows):
+        x, zi = full[i], None if z is None else z[i]
+        expected = [messages.voltage(x), messages.power(x, chi, r),
+                    messages.joint_states(x, float(t[i])),
+                    messages.state(x, zi, float(tau[i]), float(t[i]))]
+        for (topic, kind), got, msg in zip(TOPICS, encoded, expected):
+            assert got[i] == serialize(msg), topic
+            type_name = f"{kind.__module__.split('.')[0]}/msg/{kind.__name__}"
+            again = store.serialize_cdr(store.deserialize_cdr(got[i], type_name), type_name)
+            assert bytes(again) == got[i], topic
+
+
+@SETTINGS
+@given(mounting=st.sampled_from(["plunge", "pitch", "flap"]),
+       states=st.lists(st.lists(st.floats(-0.5, 0.5), min_size=V + 1, max_size=V + 1),
+                       min_size=1, max_size=8),
+       big=st.integers(0, 7), u_star=st.floats(1.0, 20.0), dt=st.floats(1e-4, 0.5))
+def test_marker_frames_are_the_markers_bytes(store, mounting, states, big, u_star, dt):
+    """Patched frames equal the whole MarkerArray serialised, also where the layout changes
+    (|v| >= 10 lengthens the label, a new case changes it)."""
+    built, patched = SectionMarkers("nfom"), SectionMarkers("nfom")
+    for k, x in enumerate(np.array(states)):
+        if k == big % len(states):
+            x[V] = 12.5
+        case = {"u_star": u_star + (k > 3), "mounting": mounting, "chi": 0.2, "r": 1.0}
+        expected = serialize(built.update(x, case, k * dt))
+        got = patched.serialized(x, case, k * dt)
+        assert got == expected
+    name = "visualization_msgs/msg/MarkerArray"
+    assert bytes(store.serialize_cdr(store.deserialize_cdr(got, name), name)) == got
