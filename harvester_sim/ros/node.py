@@ -5,7 +5,7 @@ timer, the tick, does the work: it asks the pacer how many whole Heun steps the 
 owes, marches them (``LiveMarch``) in pieces, publishing the samples that fell due
 (``Sampler``) as it goes, then the clock, the markers and the periodic reports when they
 are due, and sets its own next wake-up: the wall time at which the next sample falls due
-(at least MIN_TICK and at most MAX_TICK away; as soon as possible when unpaced). So the
+(at least MIN_TICK and at most MAX_TICK away; back to back when unpaced). So the
 node wakes once per sample at the defaults (50 a second), not at a fixed rate, and a
 sample is published as soon as it is due. Parameter callbacks validate and build a change
 (``LiveMarch.candidate``) and stage it; the tick applies staged changes before it steps.
@@ -58,13 +58,12 @@ from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 MIN_TICK = 0.005            # wall seconds: the shortest wait between two paced ticks
 MAX_TICK = 0.02             # ... and the longest: staged changes and timeouts wait at most this
-UNPACED_TICK = 1e-4         # unpaced, the next tick once the executor has served what waits
-TICK_BUDGET = 0.01          # wall seconds of marching per unpaced tick: a request waits
+TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
                             # about one tick; a paced tick's pieces are sized to it
 FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast as possible
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
-PIECE = TICK_BUDGET / 2     # seconds per piece when unpaced: the budget is overrun by one
-                            # (long pieces: a piece's own cost is ~0.1 ms)
+PIECE = TICK_BUDGET         # seconds per piece when unpaced (one a tick: a piece's own cost
+                            # is ~0.1 ms); the budget is overrun by at most one
 RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
@@ -170,7 +169,7 @@ class HarvesterNode(Node):
                 f"the {name} subscription", lambda msg, name=name: self._on_command(name, msg)),
             COMMAND_QOS) for name in INPUT_NAMES}
         self.clock_pub = self.create_publisher(messages.Clock, "/clock", 10)
-        self._clock = Template(messages.clock(0.0))      # once per tick: patched, not built
+        self._clock_frame = Template(messages.clock(0.0))      # once per tick: patched, not built
         self.diag_pub = self.create_publisher(messages.DiagnosticArray, "/diagnostics", 10)
         self.markers = self._create_markers()
         self.create_service(Trigger, "~/reset", self._guarded("~/reset", self._on_reset,
@@ -346,13 +345,15 @@ class HarvesterNode(Node):
 
     def _schedule(self) -> None:
         """The next tick: when the next sample falls due, or MAX_TICK from now, whichever
-        comes first (at least MIN_TICK from now); unpaced and running, at once. A marker
-        frame rides on the sample tick that follows it within a frame period (a tick of
-        its own otherwise), so that at the defaults the node wakes once per sample."""
+        comes first (at least MIN_TICK from now). A marker frame rides on the sample tick
+        that follows it within a frame period (a tick of its own otherwise), so that at the
+        defaults the node wakes once per sample. Marching as fast as possible the spin loop
+        calls the tick back to back (:attr:`flat_out`) and the timer waits MAX_TICK: a
+        shorter period than a tick's work would queue a timer event per period."""
         now = time.monotonic()
         running = not (self.paused or self.march.fault)
         if running and self.pacer.unpaced:
-            delay = UNPACED_TICK
+            delay = MAX_TICK
         else:
             wake = now + MAX_TICK
             if running:
@@ -458,8 +459,8 @@ class HarvesterNode(Node):
         if marched:
             t = self.march.sim_time
             stamp = messages.stamp(t)
-            self._clock.pack(("clock", "sec"), "iI", stamp.sec, stamp.nanosec)
-            self._publish(self.clock_pub, self._clock.bytes(), t)
+            self._clock_frame.pack(("clock", "sec"), "iI", stamp.sec, stamp.nanosec)
+            self._publish(self.clock_pub, self._clock_frame.bytes(), t)
             self._marched = (time.monotonic(), self.march.sim_time, self.march.steps)
         if not self.pacer.unpaced and not self.march.fault:
             if owed > 0:
