@@ -35,7 +35,7 @@ import numpy as np
 
 from ..model.parameters import check_real
 from ..model.system import ALPHA, CASE_KEYS, V, Case, PolynomialSystem
-from . import initial_state
+from .initial import initial_state
 from .kernel import advance, step_operators
 from .measure import PERIOD_TWO_TOL, measure_cycle
 from .stability import (DIVERGED, StabilityError, StepGuard, march_stable, needs_alpha_only,
