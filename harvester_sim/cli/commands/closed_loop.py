@@ -102,40 +102,25 @@ def register(sub) -> None:
     p.set_defaults(func=run_flap_gain)
 
 
-def lco_amplitude(system, state: str) -> float:
-    """Largest |state| over the settled open-loop limit cycle of ``system`` (paper march)."""
-    from ...march import find_lco
-    from ...model.system import FULL_STATE_NAMES
-    result = find_lco(system, keep_history=True)
-    if result.history is None:
-        raise ValueError(f"no limit cycle at U* = {system.case.u_star:g} ({result.status}); "
-                         f"choose an --lco-u-star above flutter")
-    return float(abs(result.history["x"][:, FULL_STATE_NAMES.index(state)]).max())
-
-
 def run_flap_gain(args) -> int:
     import numpy as np
 
-    from ...linear.closed_loop import best_gain, check_gains, closed_loop_flutter, gain_bound
+    from ...linear.closed_loop import check_gains
+    from ...studies.flap_gain import flap_gain_study
     check_gains({args.state: 0.0})
     if isinstance(args.n_scan, bool) or args.n_scan < 3:
         raise ValueError(f"--n-scan must be at least 3, got {args.n_scan}")
     law = _law(args, {args.state: 0.0})
-    build = _build(args)
-    bound = amplitude = None
-    if args.max_flap_moment is not None:
-        amplitude = lco_amplitude(build(args.lco_u_star), args.state)
-        bound = gain_bound(args.max_flap_moment, amplitude)
-    k_min = args.k_min if args.k_min is not None else (-bound if bound else None)
-    k_max = args.k_max if args.k_max is not None else (bound if bound else None)
-    if k_min is None or k_max is None:
+    if args.max_flap_moment is None and (args.k_min is None or args.k_max is None):
         raise ValueError("give --max-flap-moment, or the gain range --k-min and --k-max")
-    open_loop = closed_loop_flutter(build, law, args.u_min, args.u_max)
-    best = best_gain(build, law, args.state, k_min, k_max, args.n_scan, args.u_min, args.u_max)
+    study = flap_gain_study(_build(args), law, args.state, args.u_min, args.u_max,
+                            n_scan=args.n_scan, k_min=args.k_min, k_max=args.k_max,
+                            max_flap_moment=args.max_flap_moment, lco_u_star=args.lco_u_star)
+    open_loop, best, amplitude, bound = study.open_loop, study.best, study.amplitude, study.bound
     payload = {"state": args.state, "open_loop": _loop_payload(law, open_loop),
                "lco_u_star": args.lco_u_star if amplitude is not None else None,
                "lco_amplitude": amplitude, "max_flap_moment": args.max_flap_moment,
-               "gain_range": [k_min, k_max], "best_gain": best.gain,
+               "gain_range": list(study.gain_range), "best_gain": best.gain,
                "closed_loop": _loop_payload(law.with_gains({args.state: best.gain}), best.flutter),
                "commanded_moment_at_lco": (abs(best.gain) * amplitude if amplitude else None),
                "scan": [{"gain": float(k), "u_star_flutter": float(s) if np.isfinite(s) else None,
