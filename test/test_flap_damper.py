@@ -236,12 +236,13 @@ def delays(states, inputs, u_star, since):
 @pytest.mark.slow
 def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_path):
     """At half real time (a sample is 40 ms of wall time, so the loop's latency stays a
-    fraction of a sample, as the analysis assumes, even when the machine is busy): below the predicted closed-loop boundary the pitch motion
-    decays with the damper; above it, it grows, onto the static deflection the cubic spring
-    holds (the boundary is a divergence); at U* = 7 the damper leaves no power to harvest.
-    Then the same harvester without the damper, as fast as possible: it grows to the
-    open-loop limit cycle below the boundary and harvests the open-loop power at 7. The
-    damped run's log, commands included, is marched again offline to rounding."""
+    fraction of a sample, as the analysis assumes, even when the machine is busy): below the
+    predicted closed-loop boundary the pitch motion decays with the damper; above it, it
+    grows, onto the static deflection the cubic spring holds (the boundary is a divergence);
+    at U* = 7 the damper leaves no power to harvest. Then the same harvester without the
+    damper, as fast as possible: it grows to the open-loop limit cycle below the boundary
+    and harvests the open-loop power at 7. The damped run's log, commands included, is
+    marched again offline to rounding."""
     p = prediction
     states = probe.record(JointState, "/state", depth=10000)
     inputs = probe.record(JointState, "/inputs", depth=10000)

@@ -245,7 +245,7 @@ def test_holding_then_retracking():
 def test_a_refused_command_is_a_worse_r():
     tracker = Tracker(1.0, 1e-3, 1e3, settle_cycles=1.0)
     tracker.update(Estimate.from_values(values(100.0, 1.0)))
-    r = tracker.update(Estimate.from_values(values(200.0, 1.0)))
+    tracker.update(Estimate.from_values(values(200.0, 1.0)))
     following = tracker.refused()
     assert following == pytest.approx(math.exp(-0.3)) and tracker.commanded == following
     assert tracker.previous == 1.0 and not tracker.applied

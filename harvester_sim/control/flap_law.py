@@ -92,6 +92,7 @@ class LoopHistory:
     clamped: int
 
     def column(self, name: str) -> np.ndarray:
+        """The samples of the full state ``name``."""
         return self.x[:, FULL_STATE_NAMES.index(name)]
 
     def amplitude(self, name: str, t0: float, t1: float) -> float:

@@ -93,6 +93,7 @@ class PerturbObserve:
 
     @property
     def best_r(self) -> float:
+        """The load r of the best point seen so far."""
         return self._r(self.best_x)
 
     def _r(self, x: float) -> float:

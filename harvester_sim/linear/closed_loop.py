@@ -101,6 +101,7 @@ class FlapFeedback:
                            check_real("omega_alpha", self.omega_alpha, positive=True))
 
     def with_gains(self, gains: Mapping[str, float]) -> "FlapFeedback":
+        """The same loop with the gains ``gains`` {state: K}."""
         return FlapFeedback(gains, self.sample_rate, self.delay, self.omega_alpha)
 
     def row(self, system: PolynomialSystem) -> np.ndarray:

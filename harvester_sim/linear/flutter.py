@@ -27,6 +27,8 @@ def growth_rate(jacobian: Jacobian, u_star: float) -> float:
 
 @dataclass(frozen=True)
 class FlutterPoint:
+    """A flutter point: U*_F and the flutter frequency per unit tau."""
+
     u_star: float
     omega: float          # flutter frequency |Im lambda| per unit tau
 

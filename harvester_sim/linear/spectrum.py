@@ -40,6 +40,7 @@ class Mode:
 
     @property
     def mechanism(self) -> str:
+        """The mode's mechanism in words, with its detail."""
         return MECHANISMS[self.type] + (f", {self.detail}" if self.detail else "")
 
 

@@ -27,6 +27,7 @@ class Pacer:
 
     @property
     def unpaced(self) -> bool:
+        """True when the march runs as fast as possible (real_time_factor 0)."""
         return self.rate == 0.0
 
     def target(self, wall_now: float) -> float:
@@ -67,6 +68,7 @@ class PieceCost:
 
     @property
     def per_step(self) -> float:
+        """Wall seconds per step, as learnt so far."""
         return self._seconds / self._steps
 
     def update(self, steps: int, seconds: float) -> None:

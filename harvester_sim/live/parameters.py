@@ -144,6 +144,7 @@ MODEL_KEYS = ("model", "u_star", "chi", "r", "mounting", "treatment", "basis", "
 
 
 def defaults() -> dict:
+    """{name: default} of the table, log_path a fresh time-stamped folder."""
     values = {spec.name: spec.default for spec in PARAMETERS}
     values["log_path"] = default_log_path()
     return values

@@ -58,9 +58,11 @@ class Log:
         return out
 
     def topic_channels(self) -> dict:
+        """{topic: channel} of the log."""
         return {c.topic: c for c in self.channels.values()}
 
     def type_of(self, topic: str) -> str:
+        """The message type name of ``topic``."""
         channel = self.topic_channels()[topic]
         return self.schemas[channel.schema_id].name
 

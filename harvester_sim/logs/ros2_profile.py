@@ -1,6 +1,8 @@
 """What makes an MCAP file a ROS 2 bag: message definitions, offered-QoS YAML and the
 bag metadata, each written exactly as rosbag2 (Jazzy) writes it, so that ``ros2 bag``,
-Foxglove, PlotJuggler and ``rosbags`` open our logs:
+Foxglove, PlotJuggler and ``rosbags`` open our logs.
+
+The parts:
 
 * the ``ros2msg`` schema of a type is its ``.msg`` text followed, for every dependency
   not seen before (depth first, in sorted order), by a newline, a line of 80 ``=``, a line

@@ -173,6 +173,7 @@ class Cycles:
 
     @property
     def count(self) -> int:
+        """Number of whole cycles (crossings less one, at least 0)."""
         return max(self.crossings.size - 1, 0)
 
 

@@ -82,14 +82,17 @@ class StepOperators:
 
     @property
     def size(self) -> int:
+        """Number of cases in the batch."""
         return self.m_t.shape[0]
 
     @property
     def springs(self) -> int:
+        """Number of cubic springs."""
         return self.pg.shape[1]
 
     @property
     def inputs(self) -> int:
+        """Number of inputs."""
         return self.hu.shape[1]
 
     def extend(self, cases: np.ndarray, x: np.ndarray) -> np.ndarray:

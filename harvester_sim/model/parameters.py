@@ -39,6 +39,7 @@ def check_u_star(u_star) -> float:
 
 
 def check_mounting(mounting) -> str:
+    """``mounting`` checked: one of MOUNTINGS, or "none" (also for None)."""
     if mounting is None:
         return "none"
     if not isinstance(mounting, str) or mounting not in MOUNTINGS + ("none",):
@@ -148,6 +149,7 @@ class Harvester:
 
     @property
     def enabled(self) -> bool:
+        """True when a transducer is mounted."""
         return self.mounting != "none"
 
 

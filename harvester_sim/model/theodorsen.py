@@ -6,6 +6,8 @@ from typing import NamedTuple
 
 
 class TheodorsenConstants(NamedTuple):
+    """The Theodorsen constants this formulation uses, for one hinge and elastic axis."""
+
     T1: float
     T3: float
     T4: float

@@ -88,6 +88,7 @@ class Dryden:
         return math.exp(-dt / self.length_scale), 0.5 * (q + q.T)
 
     def generator(self, dt: float, seed: int) -> "DrydenGenerator":
+        """A seeded generator of this turbulence at the step ``dt``."""
         return DrydenGenerator(self, dt, seed)
 
 
@@ -149,5 +150,6 @@ class DrydenGenerator:
 
     @classmethod
     def from_state(cls, state: dict) -> "DrydenGenerator":
+        """The generator that continues from ``state`` (:meth:`state`)."""
         return cls(Dryden(state["intensity"], state["length_scale"]), state["dt"], state["seed"],
                    _state=state)

@@ -5,12 +5,15 @@ fixed U*: any callable ``build(P) -> PolynomialSystem``, so the NFOM and every N
 through the same code). Each step predicts along the unit tangent t (in the scaled
 variables Y = y / scale) and corrects with Newton on
 
-    R(x0, T; P) = 0,   c . (x0 - x0_prev) = 0,   t . (Y - Y_prev) = ds,
+    R(x0, T
+    P) = 0,   c . (x0 - x0_prev) = 0,   t . (Y - Y_prev) = ds,
 
-R the shooting residual (:mod:`.shooting`; the half-period one on symmetric branches),
+R the shooting residual (:mod:`.shooting`
+the half-period one on symmetric branches),
 c the flow direction at the previous point (phase condition), dR/dP by central
 differences of ``build``. The Floquet test functions of :mod:`.floquet` are evaluated at
-every point; a sign change (or a turning point of P, a fold) is located by bisection
+every point
+a sign change (or a turning point of P, a fold) is located by bisection
 on the arclength. New branches are entered at symmetry-breaking and period-doubling
 points by a step along the critical eigenvector.
 """
@@ -32,6 +35,8 @@ Build = Callable[[float], PolynomialSystem]
 
 @dataclass
 class Bifurcation:
+    """A bifurcation found on a branch: its type, parameter, orbit and tangent."""
+
     type: str                 # fold | symmetry-breaking | period-doubling | torus
     parameter: float
     orbit: Orbit
@@ -39,6 +44,7 @@ class Bifurcation:
     branch: int = 0           # index of the branch it lies on
 
     def as_dict(self, name: str = "u_star") -> dict:
+        """The point as JSON, the parameter under ``name``."""
         return {"type": self.type, name: self.parameter, "period": self.orbit.period,
                 "branch": self.branch, "multiplier": _json(self._crossing())}
 
@@ -84,7 +90,8 @@ def point_dict(name: str, parameter: float, orbit: Orbit, branch: int = 0) -> di
 class Continuation:
     """Pseudo-arclength continuation of limit cycles of the family ``build(P)``.
 
-    ``scale`` = (x_scale, T_scale, P_scale) sets the arclength metric; ``ds`` the initial
+    ``scale`` = (x_scale, T_scale, P_scale) sets the arclength metric
+    ``ds`` the initial
     step, bounded by ``ds_min``/``ds_max``, and ``max_dp`` caps |Delta P| per step so the
     points resolve the branch. ``locate_tol`` is the bracket on P at which bisection
     stops.
@@ -153,7 +160,8 @@ class Continuation:
         """Unit tangent in scaled variables, oriented along ``t_prev``."""
         B = J.copy()
         B[-1] = t_prev * w           # bordering row on unscaled y: t_prev . (w * dy) = 1
-        e = np.zeros(J.shape[0]); e[-1] = 1.0
+        e = np.zeros(J.shape[0])
+        e[-1] = 1.0
         dy = np.linalg.solve(B, e)
         t = w * dy
         t /= np.linalg.norm(t)
@@ -171,9 +179,11 @@ class Continuation:
         y = self._pack(orbit, p0)
         direction = np.sign(p_end - p0) or 1.0
         if tangent is None:
-            tangent = np.zeros(n + 2); tangent[-1] = direction
+            tangent = np.zeros(n + 2)
+            tangent[-1] = direction
         # re-correct at fixed P to get the bordered Jacobian, then the tangent
-        row = np.zeros(n + 2); row[-1] = 1.0
+        row = np.zeros(n + 2)
+        row[-1] = 1.0
         c = phase_normal(orbit.system, orbit.x0)
         y, J, _ = self.correct(y, mode, c, y[:n].copy(), row, p0)
         t = self.tangent(J, w, tangent)
@@ -192,7 +202,8 @@ class Continuation:
             c = phase_normal(orbit.system, y[:n])
             try:
                 if last:        # land exactly on p_end
-                    row = np.zeros(n + 2); row[-1] = 1.0
+                    row = np.zeros(n + 2)
+                    row[-1] = 1.0
                     y_pred = y + (remaining / dp_per_ds) * t / w
                     y_new, J, its = self.correct(y_pred, mode, c, y[:n], row, p_end)
                 else:
@@ -207,7 +218,8 @@ class Continuation:
                 continue
             if not last and (y_new[-1] - p_end) * direction > 0:
                 # stepped past p_end (the branch turned within the step): land on it
-                row = np.zeros(n + 2); row[-1] = 1.0
+                row = np.zeros(n + 2)
+                row[-1] = 1.0
                 try:
                     y_new, J, its = self.correct(y_new, mode, c, y[:n], row, p_end)
                     last = True

@@ -23,6 +23,7 @@ if HAVE_NUMBA:
     from numba import njit
 else:                       # the compiled path is then never taken (check_backend)
     def njit(**_):
+        """Without numba the decorator leaves the function as it is."""
         return lambda fn: fn
 
 STEP = 0.05
@@ -92,11 +93,20 @@ def _rk4(a, g, p, coeffs, powers, x0, t, steps, variational, record):
     nv = n if variational else 1
     samples = np.empty((steps + 1 if record else 1, n))
     samples[0] = x
-    k1 = np.empty(n); k2 = np.empty(n); k3 = np.empty(n); k4 = np.empty(n)
-    q1 = np.empty((nv, nv)); q2 = np.empty((nv, nv)); q3 = np.empty((nv, nv)); q4 = np.empty((nv, nv))
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    q1 = np.empty((nv, nv))
+    q2 = np.empty((nv, nv))
+    q3 = np.empty((nv, nv))
+    q4 = np.empty((nv, nv))
     xs = np.empty(n)
     ps = np.empty((nv, nv))
-    y = np.empty(k); s = np.empty(k); ds = np.empty(k); py = np.empty((k, nv))
+    y = np.empty(k)
+    s = np.empty(k)
+    ds = np.empty(k)
+    py = np.empty((k, nv))
     for step in range(steps):
         _stage(a, g, p, coeffs, powers, x, phi, variational, k1, q1, y, s, ds, py)
         xs[:] = x + 0.5 * h * k1

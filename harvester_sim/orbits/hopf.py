@@ -44,6 +44,7 @@ class HopfPoint:
 
     @property
     def type(self) -> str:
+        """supercritical (first Lyapunov coefficient < 0) or subcritical."""
         return "supercritical" if self.lyapunov < 0.0 else "subcritical"
 
     def amplitude_squared(self, u_star: float) -> float:
@@ -65,6 +66,7 @@ class HopfPoint:
         return x0, 2.0 * np.pi / omega
 
     def as_dict(self) -> dict:
+        """The Hopf point as JSON."""
         return {"u_star": self.u_star, "omega": self.omega, "lyapunov": self.lyapunov,
                 "type": self.type, "c1": [self.c1.real, self.c1.imag],
                 "dlambda_du": [self.dlambda.real, self.dlambda.imag]}

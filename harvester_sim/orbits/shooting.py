@@ -44,6 +44,7 @@ class Orbit:
 
     @property
     def u_star(self) -> float | None:
+        """U* of the orbit's system, or None when it has no case."""
         return None if self.system.case is None else self.system.case.u_star
 
     @property
@@ -77,6 +78,7 @@ class Orbit:
 
     @property
     def stable(self) -> bool:
+        """True when the leading multiplier lies inside the unit circle."""
         return bool(abs(self.leading) < 1.0)
 
     @property

@@ -165,6 +165,7 @@ class RunFigure:
             np.shape(xz))
 
     def close(self) -> None:
+        """Release the figure."""
         plt.close(self.fig)
 
 
@@ -192,6 +193,7 @@ class GifWriter:
                                                dither=Image.Dither.NONE)
 
     def add(self, rgb: np.ndarray) -> None:
+        """Append the frame ``rgb`` (h, w, 3)."""
         from PIL import GifImagePlugin, Image
 
         if self._palette is None:
@@ -208,6 +210,7 @@ class GifWriter:
         self.frames += 1
 
     def close(self) -> None:
+        """Write the GIF trailer and close the file."""
         if self._file is not None:
             self._file.write(b";")           # the GIF trailer
             self._file.close()
@@ -228,6 +231,7 @@ class FfmpegWriter:
         self.frames = 0
 
     def add(self, rgb: np.ndarray) -> None:
+        """Append the frame ``rgb`` (h, w, 3), starting ffmpeg on the first."""
         if self._proc is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             h, w = rgb.shape[:2]
@@ -243,6 +247,7 @@ class FfmpegWriter:
         self.frames += 1
 
     def close(self) -> None:
+        """Finish the video: close ffmpeg's input and wait for it."""
         if self._proc is None:
             return
         proc, self._proc = self._proc, None

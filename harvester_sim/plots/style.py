@@ -28,6 +28,7 @@ def figure(ncols: int, width: float = 11.0, height: float = 4.0, nrows: int = 1)
 
 
 def save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG to ``path`` (folders created) and close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI, format="png")

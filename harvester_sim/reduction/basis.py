@@ -52,6 +52,7 @@ class RetainedMode:
 
     @property
     def is_pair(self) -> bool:
+        """True for a complex-conjugate pair (two real columns)."""
         return self.columns.stop - self.columns.start == 2
 
 
@@ -67,10 +68,12 @@ class Basis:
 
     @property
     def q(self) -> int:
+        """Order q of the reduced model."""
         return self.V.shape[1]
 
     @property
     def spec(self) -> str:
+        """The basis as its comma list of mode sets."""
         return ",".join(self.names)
 
 

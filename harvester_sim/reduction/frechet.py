@@ -64,6 +64,7 @@ class SymmetricCubic:
 
     @property
     def q(self) -> int:
+        """Number of reduced coordinates."""
         return self.values.shape[0]
 
     @property

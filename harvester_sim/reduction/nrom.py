@@ -45,9 +45,11 @@ class Reduction:
 
     @property
     def u_ref(self) -> float:
+        """The construction point U*_ref of the basis."""
         return self.basis.u_ref
 
     def full_jacobian(self, u_star: float) -> np.ndarray:
+        """The full model's Jacobian A(U*)."""
         return jacobian(u_star, self.section, self.aero, self.harvester)
 
     def operator(self, u_star: float, treatment: str) -> np.ndarray:

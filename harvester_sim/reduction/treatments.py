@@ -21,12 +21,14 @@ DEFAULT_FD_STEP = 0.05
 
 
 def check_order(order) -> int:
+    """``order`` checked: an integer in 0 .. MAX_ORDER."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= MAX_ORDER:
         raise ValueError(f"order K must be an integer in 0..{MAX_ORDER}, got {order!r}")
     return int(order)
 
 
 def check_treatment(treatment) -> str:
+    """``treatment`` checked: one of TREATMENTS."""
     if treatment not in TREATMENTS:
         raise ValueError(f"treatment must be one of {', '.join(TREATMENTS)}, got {treatment!r}")
     return treatment

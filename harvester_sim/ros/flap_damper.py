@@ -96,6 +96,7 @@ class FlapDamperNode(Node):
                                f"{'' if self.enabled else ' (disabled)'}")
 
     def describe(self) -> str:
+        """The law in words, for the log and the diagnostics."""
         law = self.law
         return (f"u_delta = -({law.gain:g}) {law.state}, |u_delta| <= "
                 f"{law.max_flap_moment:g}")

@@ -23,15 +23,18 @@ LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
 
 
 def sim_ns(sim_time_s: float) -> int:
+    """Simulated seconds as integer nanoseconds."""
     return round(1e9 * sim_time_s)
 
 
 def stamp(sim_time_s: float) -> Time:
+    """A builtin_interfaces/Time of simulated seconds."""
     ns = sim_ns(sim_time_s)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def float64(value: float) -> Float64:
+    """A std_msgs/Float64 of ``value``."""
     return Float64(data=float(value))
 
 
@@ -69,6 +72,7 @@ def inputs(record, names) -> JointState:
 
 
 def voltage(x_full) -> Float64:
+    """The voltage v of the full state."""
     return float64(x_full[V])
 
 
@@ -87,6 +91,7 @@ def _text(value) -> str:
 
 def status(name: str, level: str, message: str, values: dict,
            hardware_id: str = "") -> DiagnosticStatus:
+    """A diagnostic_msgs/DiagnosticStatus with ``values`` as key-value pairs."""
     pairs = [KeyValue(key=str(k), value=_text(v)) for k, v in values.items()]
     return DiagnosticStatus(level=LEVELS[level], name=name, message=message,
                             hardware_id=hardware_id, values=pairs)
@@ -110,12 +115,14 @@ def lco(estimate: dict | None, case: dict, hardware_id: str = "") -> DiagnosticS
 
 
 def diagnostics(statuses, sim_time_s: float) -> DiagnosticArray:
+    """A DiagnosticArray of ``statuses``, stamped in simulated time."""
     msg = DiagnosticArray(status=list(statuses))
     msg.header.stamp = stamp(sim_time_s)
     return msg
 
 
 def clock(sim_time_s: float) -> Clock:
+    """A rosgraph_msgs/Clock of simulated seconds."""
     return Clock(clock=stamp(sim_time_s))
 
 

@@ -117,6 +117,7 @@ class ViewServer:
 
     @property
     def url(self) -> str:
+        """The WebSocket address Foxglove connects to."""
         return f"ws://{self.host}:{self.port}"
 
     # -- the ROS side -----------------------------------------------------------------
@@ -203,9 +204,11 @@ class ViewServer:
 
     # -- the WebSocket side (called from the SDK's threads) ---------------------------
     def on_subscribe(self, client, channel) -> None:
+        """A client subscribed to ``channel``: subscribe to its ROS topic."""
         self._want(channel, client.id, True)
 
     def on_unsubscribe(self, client, channel) -> None:
+        """A client left ``channel``: unsubscribe when it was the last."""
         self._want(channel, client.id, False)
 
     def _want(self, channel, client_id: int, subscribe: bool) -> None:
@@ -253,6 +256,7 @@ class ViewServer:
         return [self._fox_parameter(n, _python_value(v)) for n, v in zip(names, values)]
 
     def on_get_parameters(self, client, param_names, request_id=None) -> list:
+        """The target node's parameters ``param_names`` for the client."""
         try:
             return self._current(list(param_names))
         except Exception as exc:  # noqa: BLE001 -- tell the client, keep serving
@@ -260,6 +264,7 @@ class ViewServer:
             return []
 
     def on_set_parameters(self, client, parameters, request_id=None) -> list:
+        """Set ``parameters`` on the target node; the values in force after."""
         from rclpy.parameter import Parameter
 
         names = [p.name for p in parameters]
@@ -292,6 +297,7 @@ class ViewServer:
             pass
 
     def close(self) -> None:
+        """Stop the server and the ROS side."""
         import rclpy
         server = getattr(self, "server", None)
         if server is not None:

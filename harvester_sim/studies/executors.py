@@ -16,12 +16,14 @@ _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://\S+$")
 
 
 def check_address(address: str) -> str:
+    """``address`` checked: a Dask scheduler address tcp://host:port."""
     if not isinstance(address, str) or not _ADDRESS.match(address):
         raise ValueError(f"Dask scheduler address must look like tcp://host:port, got {address!r}")
     return address
 
 
 def check_workers(workers) -> int:
+    """``workers`` checked: an integer >= 1."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     return workers

@@ -67,6 +67,7 @@ class Cell:
 
     @property
     def counted(self) -> bool:
+        """True when the cell counts in the agreement summary."""
         return self.uncounted is None
 
     @property
@@ -91,10 +92,13 @@ class Cell:
 
     @property
     def printed(self) -> Printed:
+        """The paper's value as printed."""
         return Printed(self.paper)
 
     @property
     def agrees(self) -> bool:
+        """True when the computed value agrees with the printed one to its digits (within it,
+        for a bound)."""
         if self.computed is None or not math.isfinite(self.computed):
             return False
         if self.bound:
@@ -103,6 +107,7 @@ class Cell:
 
     @property
     def difference(self) -> float | None:
+        """Computed less printed, or None without a computed value."""
         if self.computed is None or not math.isfinite(self.computed):
             return None
         return self.computed - self.printed.value
@@ -120,6 +125,7 @@ class Cell:
                       else f".{p.decimals + 2}f")
 
     def difference_text(self) -> str:
+        """The difference for a table, empty without one."""
         d = self.difference
         return "" if d is None else format(d, ".2e")
 
@@ -144,6 +150,7 @@ class Table:
     notes: list[str] = field(default_factory=list)
 
     def add(self, name: str, paper: str, computed: float | None = None, **kw) -> Cell:
+        """Add the cell ``name`` with the paper's value and the computed one."""
         c = Cell(self.label, name, paper, None if computed is None else float(computed), **kw)
         self.cells.append(c)
         return c

@@ -33,6 +33,7 @@ def errors(row: dict | None, q: str) -> float | None:
 
 
 def romfom_name(u: float, treatment: str, q: str) -> str:
+    """The name of a tab:romfom cell."""
     return f"U*={u:.2f} {TREATMENT_NAMES[treatment]} {q} [%]"
 
 

@@ -42,6 +42,7 @@ def _row(c: Cell) -> list[str]:
 
 
 def table_markdown(table: Table) -> str:
+    """The cells of ``table`` as a Markdown table, its notes beneath."""
     lines = [f"| {' | '.join(COLUMNS)} |", "|" + "---|" * len(COLUMNS)]
     for c in table.cells:
         lines.append("| " + " | ".join(s.replace("|", "/") for s in _row(c)) + " |")
@@ -50,6 +51,7 @@ def table_markdown(table: Table) -> str:
 
 
 def write_table(table: Table, out: Path) -> tuple[Path, Path]:
+    """Write ``table`` as Markdown and CSV into ``out``; (md path, csv path)."""
     stem = out / _file_stem(table.label)
     md, cs = stem.with_suffix(".md"), stem.with_suffix(".csv")
     md.write_text(f"# {table.label}: {table.title}\n\n{table_markdown(table)}", encoding="utf-8")

@@ -47,6 +47,7 @@ class PaperRun:
     wall_s: float = 0.0
 
     def table(self, label: str, title: str = TEXT_TITLE) -> Table:
+        """The table ``label``, created on first use."""
         if label not in self.tables:
             self.tables[label] = Table(label, title)
         return self.tables[label]
@@ -65,6 +66,7 @@ class PaperRun:
 
     @property
     def cells(self) -> list[Cell]:
+        """Every cell of every table."""
         return [c for t in self.tables.values() for c in t.cells]
 
     def finish(self) -> None:
