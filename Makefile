@@ -10,7 +10,7 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-.PHONY: run test soak bench paper venv dev clean
+.PHONY: run test soak bench paper docs venv dev clean
 
 venv: $(VENV)/.installed
 dev: $(VENV)/.installed-dev
@@ -38,8 +38,11 @@ soak: dev  ## the node's long soak (~17 min): defaults, changes, as fast as poss
 bench: dev  ## speed figures beside their baselines
 	$(ROS_ENV) $(BIN)/python bench/run.py
 
+docs: dev  ## the documentation site into doc/_build/html (warnings are errors)
+	$(BIN)/sphinx-build -W --keep-going -b html doc doc/_build/html
+
 paper: venv  ## every table and figure of the paper into paper-out/
 	$(BIN)/harvester-sim paper --out paper-out
 
 clean:
-	rm -rf $(VENV) build install log paper-out
+	rm -rf $(VENV) build install log paper-out doc/_build doc/generated

@@ -256,7 +256,7 @@ def full():
 
 
 @pytest.mark.slow
-def test_full_count_is_of_distinct_computed_cells_and_the_readme_says_so(full):
+def test_full_count_is_of_distinct_computed_cells_and_the_docs_say_so(full):
     summary = _check_counting(full)
     mismatched = {(m["table"], m["cell"].split(" (sec")[0]) for m in summary["mismatches"]}
     assert mismatched == {("text", "pitch_flutter_max"), ("text", "pitch_flutter_max_r"),
@@ -268,8 +268,8 @@ def test_full_count_is_of_distinct_computed_cells_and_the_readme_says_so(full):
     power = {c.name.split(" (sec")[0]: c for c in full.tables["power map"].cells}
     assert power["power_map_pitch_cells"].uncounted == "input"
     assert power["power_map_pitch_cells_masked"].uncounted == "definition"
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    section = readme[readme.index("## How close to the paper"):]
+    page = (Path(__file__).resolve().parent.parent / "doc" / "validation.md").read_text()
+    section = page[page.index("## How close to the paper"):]
     section = section[:section.index("\n## ", 3)]
     norm = summary["normalisation_dependent"]
     form = [c for c in full.cells if c.kind == "formulation"]

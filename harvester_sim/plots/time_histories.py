@@ -1,6 +1,6 @@
 """Fig. D: pitch, flap and voltage at U* = 7, NFOM and four-state NROM, during growth
 from rest (left) and on the settled limit cycle (right); :func:`draw_histories` draws the
-same panels for the comparison of a run log (:mod:`.compare`)."""
+same panels for the comparison of a run log (:mod:`harvester_sim.plots.compare`)."""
 from __future__ import annotations
 
 from .style import NFOM_STYLE, NROM_STYLE, figure
