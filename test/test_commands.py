@@ -1,4 +1,4 @@
-"""One command input of the node (ros.commands.Command), ROS-free: property tests over
+"""One command input of the node (live.commands.Command), ROS-free: property tests over
 arbitrary command streams."""
 from __future__ import annotations
 

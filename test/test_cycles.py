@@ -158,7 +158,7 @@ def test_decayed_growing_and_too_short():
 
 
 def test_the_paper_measurement_is_kept_for_every_step_records():
-    """refine=False is the paper's measurement (docs/model.md section 5): largest sample, linear crossings, sample
+    """refine=False is the paper's measurement (doc/model.md section 5): largest sample, linear crossings, sample
     mean; on a record at every Heun step the two agree to the sampling error."""
     t = np.arange(1, 20001) * 0.05
     theta = 2 * np.pi * t / PERIOD

@@ -1,6 +1,6 @@
 """The flap damper's law without ROS: the command arithmetic (property tests over random
 gains, bounds and samples), reading y from the harvester's own joint_states builder, the
-refusals, and the offline loop (harvester_sim.ros.flap_law.march_loop) against the
+refusals, and the offline loop (harvester_sim.control.flap_law.march_loop) against the
 library's linear closed-loop analysis and an independent static-equilibrium solve."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The drawn section against the kinematics of docs/model.md section 1 (no ROS).
+"""The drawn section against the kinematics of doc/model.md section 1 (no ROS).
 
 The reference positions are written out here from the definitions, independently of the
 module: the elastic axis at x/b = a moves to (a, -xi) (xi positive down), the main part

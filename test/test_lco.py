@@ -34,7 +34,7 @@ def test_romfom_column_two(romfom):
         res = results[float(row["u_star"])]
         if "alpha_nfom_deg" in row:
             assert res.status == "converged", row["u_star"]
-            assert res.blocks == 3  # docs/model.md section 7: every speed converges in 3 blocks
+            assert res.blocks == 3  # doc/model.md section 7: every speed converges in 3 blocks
             assert Printed(row["alpha_nfom_deg"]).agrees(res.alpha_deg), (row, res.alpha_deg)
         else:  # 6.20 and 6.30: below the Hopf point the NFOM decays
             assert res.status == "decayed", row["u_star"]

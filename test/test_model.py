@@ -17,7 +17,7 @@ def match(a, b):
 
 
 def test_theodorsen_constants_match_model_md():
-    # docs/model.md section 1 tabulates them for c = 0.5, a = -0.5
+    # doc/model.md section 1 tabulates them for c = 0.5, a = -0.5
     expected = dict(T1=-0.1259202772, T3=-0.0532025647, T4=-0.6141848493, T5=-0.9397230291,
                     T7=0.0132503263, T8=0.0905860737, T9=0.2617993878, T10=1.9132229550,
                     T11=1.2990381057, T12=0.0706684071, T13=0.0563349755)

@@ -1,6 +1,6 @@
 """The node's parameters, change rules and pacing, without DDS traffic.
 
-The march (``harvester_sim.ros.live``), the pacer and the parameter table are ROS-free;
+The march (``harvester_sim.live.march``), the pacer and the parameter table are ROS-free;
 the descriptors and the refusal reasons are checked on an in-process node.
 """
 from __future__ import annotations
@@ -148,7 +148,7 @@ def test_running_estimate_matches_the_measurement():
     live.advance(40000)
     est = live.lco("nfom")
     assert est["settled"]
-    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # docs/model.md section 7
+    assert est["v"] == pytest.approx(0.06696, abs=5e-6)          # doc/model.md section 7
     assert est["alpha_deg"] == pytest.approx(3.0015, abs=5e-5)
     assert live.lco("nfom") is not None
     live.apply(*live.candidate({"u_star": 7.5}))

@@ -18,7 +18,7 @@ from harvester_sim.orbits.marches import alternation_decay, march_attractors
 from harvester_sim.paper_values import load, printed
 
 PLUNGE = Harvester("plunge", 0.2, 1.0)
-# the power-map grid r = 10^(k/4) (docs/model.md section 5): the paper's "5.623" is 10^(3/4)
+# the power-map grid r = 10^(k/4) (doc/model.md section 5): the paper's "5.623" is 10^(3/4)
 PITCH_CELL = Harvester("pitch", 0.2, 10 ** 0.75)
 
 

@@ -1,7 +1,7 @@
 """The tracker's logic without ROS: the perturb-and-observe search on unimodal curves
 (property tests over random curves, ranges, starts and step rules, with and without
 bounded noise), the settle criterion on random streams of estimates, and the closed loop
-on the live march (harvester_sim.ros.live) against the offline optimum load."""
+on the live march (harvester_sim.live.march) against the offline optimum load."""
 from __future__ import annotations
 
 import math

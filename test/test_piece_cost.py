@@ -1,4 +1,4 @@
-"""The node's piece sizing (``ros.pacing.PieceCost``): learnt from the pieces it marches.
+"""The node's piece sizing (``live.pacing.PieceCost``): learnt from the pieces it marches.
 
 A piece of n steps costs an overhead plus n times a cost per step, plus the samples it
 publishes; the estimate must never make a piece dearer than the tick's budget (plus one

@@ -34,7 +34,7 @@ DOF = {"plunge": 0, "pitch": 1, "flap": 2}
 
 
 def struct_rhs(u_star, harvester, x, u, section=Section(), aero=Aerodynamics()):
-    """x' written out from docs/model.md 2.1-2.7 and the input definitions: M q'' + C q' + K q +
+    """x' written out from doc/model.md 2.1-2.7 and the input definitions: M q'' + C q' + K q +
     f_nl + W w + kappa e_j v = E u, the lag and circuit equations with w7, w8 driven by
     w_g. Independent of the assembled A and B."""
     mats = matrices(u_star, section, aero, harvester)
@@ -185,7 +185,7 @@ def test_turbulent_lco_is_reproducible_and_calm_without_turbulence():
     assert a["turbulent"]["histogram"]["counts"].sum() == 40000
     still = turbulent_lco(system, Dryden(0.0, 10.0), 5, **options)
     assert still["turbulent"]["mean_power"] == still["calm"]["mean_power"]
-    # the calm cycle is the paper's (docs/model.md section 7: <p> = 4.4974e-4 at U* = 7), to the
+    # the calm cycle is the paper's (doc/model.md section 7: <p> = 4.4974e-4 at U* = 7), to the
     # partial cycle the fixed window includes
     assert a["calm"]["mean_power"] == pytest.approx(4.4974e-4, rel=5e-3)
 

@@ -1,4 +1,4 @@
-"""Sample selection of the node (``harvester_sim.ros.sampling``): property tests.
+"""Sample selection of the node (``harvester_sim.live.sampling``): property tests.
 
 The march's time is modelled exactly as ``LiveMarch`` computes it (segments of constant
 step length, step j at start + step * j); chunks of 1 to 1e5 steps, U* changes between

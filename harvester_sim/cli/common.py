@@ -21,7 +21,7 @@ def _range(name: str) -> tuple[float, float]:
 
 # Every numeric argument of every sub-command, by its argparse dest: (low, high, kind),
 # closed ranges; "open" excludes the lower bound. The case and march ranges are the live
-# node's (one table, ros.parameters), where the model and the march are valid.
+# node's (one table, live.parameters), where the model and the march are valid.
 U_STAR = _range("u_star")
 R = _range("r")
 ARGUMENT_RANGES = {

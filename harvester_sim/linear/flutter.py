@@ -38,7 +38,7 @@ def flutter_boundary(jacobian: Jacobian, u_min: float = 4.0, u_max: float = 10.0
     """Lowest U* in [u_min, u_max] where max Re eig A(U*) crosses zero from below.
 
     Brackets the crossing by a scan of ``step`` and refines it with Brent's method to
-    ``xtol`` (docs/model.md section 5). Returns None if no crossing lies in the range.
+    ``xtol`` (doc/model.md section 5). Returns None if no crossing lies in the range.
     """
     return stability_boundary(lambda u: np.linalg.eigvals(jacobian(u)), u_min, u_max, step, xtol)
 
@@ -77,7 +77,7 @@ def follow_branch(jacobian: Jacobian, u_start: float, lam_start: complex,
     """Follow one eigenvalue in U* from (u_start, lam_start) to each target U*.
 
     Continuation in steps of at most ``max_step``, taking the nearest eigenvalue at each
-    step (docs/model.md section 5); returns the complex eigenvalue at every target, in the
+    step (doc/model.md section 5); returns the complex eigenvalue at every target, in the
     order given. Targets on either side of ``u_start`` are reached by separate sweeps.
     """
     targets = [check_u_star(u) for u in targets]

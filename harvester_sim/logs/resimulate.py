@@ -1,10 +1,10 @@
 """Re-simulating a run log: the logged configuration marched again with the logged inputs.
 
 The node logs on ``/inputs`` a record wherever what its march applies changes
-(:class:`harvester_sim.ros.live.Record`: the step, the held command of each input, the
+(:class:`harvester_sim.live.march.Record`: the step, the held command of each input, the
 Heun sub-steps of each model, a reset), one before each accepted parameter change, and
 the change itself on ``/parameter_events``. :func:`resimulate` builds the same
-:class:`~harvester_sim.ros.live.LiveMarch` from the log's configuration and walks these
+:class:`~harvester_sim.live.march.LiveMarch` from the log's configuration and walks these
 events in log order: it marches up to each record's step with the sub-steps and command
 in force (``LiveMarch.advance(n, substeps=...)``: the node's kernel, the node's held
 inputs, the node's turbulence generator, regenerated from its seed), applies each change

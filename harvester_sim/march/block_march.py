@@ -1,4 +1,4 @@
-"""Limit cycles by the paper's block march (Section 4; docs/model.md section 5, "NFOM march").
+"""Limit cycles by the paper's block march (Section 4; doc/model.md section 5, "NFOM march").
 
 All cases march together, one block of ``block_steps`` Heun steps at a time, each block
 recording the largest pitch amplitude max|alpha| (alpha of the reconstructed full state).

@@ -16,7 +16,7 @@ the pitch without harvester) and the upper peak of the pitch and of the referenc
 cycle. Over the last ``count`` cycles:
 
 * settled: every feature varies by at most ``tol`` (max - min <= tol |mean|), the paper's
-  0.1 % (docs/model.md section 5) applied cycle by cycle;
+  0.1 % (doc/model.md section 5) applied cycle by cycle;
 * period-two: a feature splits into two interleaved levels (:func:`alternates`);
 * growing / decaying: the pitch peak rises / falls from every cycle to the next;
 * unsettled otherwise, and with fewer than ``count`` whole cycles.

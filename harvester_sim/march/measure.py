@@ -1,4 +1,4 @@
-"""Limit-cycle measurement on a window of samples (paper Section 4; docs/model.md
+"""Limit-cycle measurement on a window of samples (paper Section 4; doc/model.md
 section 5, "LCO measurement"), and the relative errors of one measurement against another.
 
 The window runs between the first and the last upward zero crossing of the voltage (of

@@ -6,7 +6,7 @@ and any plot all draw from it, so they cannot disagree.
 
 Drawing plane, in units of the semi-chord b (b = 1): X along the chord towards the
 trailing edge (the flow direction), Z up, Y the span; at rest the chord lies on Z = 0 with
-mid-chord at X = 0. The kinematics follow docs/model.md section 1:
+mid-chord at X = 0. The kinematics follow doc/model.md section 1:
 
 * xi = h/b is positive **down**: the elastic axis (x/b = a) sits at (a, -xi);
 * alpha is positive nose up: the main part turns by alpha about the elastic axis, so the

@@ -1,6 +1,6 @@
 """The fifteen-state nonlinear full-order model, Eqs. (struct)-(fom), with its inputs.
 
-Every entry follows docs/model.md sections 2-3; the rows of Eq. (struct) are normalised so
+Every entry follows doc/model.md sections 2-3; the rows of Eq. (struct) are normalised so
 that the structural diagonal of M is 1 and time is tau = U t / b. The model is a plant
 with two external inputs u = (w_g, u_delta), entering as
 
@@ -14,7 +14,7 @@ with two external inputs u = (w_g, u_delta), entering as
 
       g_i [psi(0) w_g + psi3 eps3 w7 + psi4 eps4 w8],
 
-  the same row weights g_i as the Wagner terms (docs/model.md 2.1), because the gust lift,
+  the same row weights g_i as the Wagner terms (doc/model.md 2.1), because the gust lift,
   like the circulatory lift, acts at the quarter chord. So W[i, w7] = g_i psi3 eps3,
   W[i, w8] = g_i psi4 eps4 and E[i, gust] = -g_i psi(0) (zero for the paper's
   coefficients, psi3 + psi4 = 1) on the plunge and pitch rows. The flap row carries no
@@ -29,7 +29,7 @@ with two external inputs u = (w_g, u_delta), entering as
   E[flap, flap_moment] = (omega_delta / U*)^2, the flap stiffness k_delta.
 
 With w_g = 0 and u_delta = 0 the Küssner states stay identically zero and every result of
-the paper is unchanged (docs/model.md 2.5, 2.7).
+the paper is unchanged (doc/model.md 2.5, 2.7).
 """
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ class Matrices:
 def matrices(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerodynamics(),
              harvester: Harvester = Harvester()) -> Matrices:
     """M, C, K, W, kappa and the input loads E of Eq. (struct) at reduced velocity
-    ``u_star`` (docs/model.md 2.2-2.5; the Küssner columns and E as in the module docstring)."""
+    ``u_star`` (doc/model.md 2.2-2.5; the Küssner columns and E as in the module docstring)."""
     u = check_u_star(u_star)
     s = section
     T = theodorsen_constants(s.c, s.a_h)
@@ -70,7 +70,7 @@ def matrices(u_star: float, section: Section = Section(), aero: Aerodynamics = A
     phi0, S = aero.phi0, aero.s
     s_ad = rd2 + (c - a) * s.x_delta
 
-    # circulatory row weights g_i and the 3/4-chord downwash Q = qd.q + qv.q' (docs/model.md 2.1)
+    # circulatory row weights g_i and the 3/4-chord downwash Q = qd.q + qv.q' (doc/model.md 2.1)
     g = np.array([2.0 / mu, -(1.0 + 2.0 * a) / (mu * ra2), T.T12 / (pi * mu * rd2)])
     qd = np.array([0.0, 1.0, T.T10 / pi])
     qv = np.array([1.0, 0.5 - a, T.T11 / (2.0 * pi)])
@@ -125,7 +125,7 @@ def jacobian(u_star: float, section: Section = Section(), aero: Aerodynamics = A
              harvester: Harvester = Harvester()) -> np.ndarray:
     """A(U*), the Jacobian of Eq. (fom) at the origin: 15 x 15, or 14 x 14 without harvester.
 
-    Rows (docs/model.md section 3): q' | -M^-1 (K q + C q' + W w + kappa e_j v) | lags | circuit.
+    Rows (doc/model.md section 3): q' | -M^-1 (K q + C q' + W w + kappa e_j v) | lags | circuit.
     """
     return _assemble(matrices(u_star, section, aero, harvester), check_u_star(u_star), aero,
                      harvester)

@@ -2,7 +2,7 @@
 
 Every value object checks itself on construction and raises ``ValueError`` with a
 one-line message, so a bad input never reaches the matrices. The defaults are the
-paper's values (Section 2 of the paper, docs/model.md section 1).
+paper's values (Section 2 of the paper, doc/model.md section 1).
 """
 from __future__ import annotations
 
@@ -125,7 +125,7 @@ class Aerodynamics(_Validated):
 
     @property
     def s(self) -> float:
-        """S = psi1 eps1 + psi2 eps2 (docs/model.md section 1)."""
+        """S = psi1 eps1 + psi2 eps2 (doc/model.md section 1)."""
         return self.psi1 * self.eps1 + self.psi2 * self.eps2
 
 

@@ -1,6 +1,6 @@
 """The one system type shared by the NFOM and every NROM, and the case it was built for.
 
-Both models have the form (Eqs. (fom) and (reduced), docs/model.md sections 3-4)
+Both models have the form (Eqs. (fom) and (reduced), doc/model.md sections 3-4)
 
     x' = A x + sum_k g_k s_k(p_k . x) + B u(tau),     s_k(y) = sum_j c_kj y**powers[j]
 

@@ -1,4 +1,4 @@
-"""Theodorsen's flap constants T1..T13 (docs/model.md section 1, Theodorsen 1935)."""
+"""Theodorsen's flap constants T1..T13 (doc/model.md section 1, Theodorsen 1935)."""
 from __future__ import annotations
 
 import math

@@ -94,7 +94,7 @@ def _critical(a: np.ndarray, near: complex | None = None):
 def hopf_point(build: Build, u_min: float = 4.0, u_max: float = 10.0,
                step: float = 0.01) -> HopfPoint:
     """Hopf point of the family ``build(U*)``: the linear flutter boundary (lowest crossing
-    of max Re eig A in [u_min, u_max], docs/model.md section 5) with its normal form."""
+    of max Re eig A in [u_min, u_max], doc/model.md section 5) with its normal form."""
     point = flutter_boundary(lambda u: build(u).a, u_min, u_max, step)
     if point is None:
         raise ValueError(f"no Hopf point: A(U*) has no crossing in {u_min:g} <= U* <= {u_max:g}")

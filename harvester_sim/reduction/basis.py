@@ -1,4 +1,4 @@
-"""The biorthonormal modal basis of the NROM (paper Section 3, docs/model.md section 4).
+"""The biorthonormal modal basis of the NROM (paper Section 3, doc/model.md section 4).
 
 Right and left eigenvectors of A(U*_ref) with Psi^H Phi = I give the real pair
 

@@ -10,7 +10,7 @@ velocity treatment). The gust reaches the retained modes through the w7/w8 compo
 of their left eigenvectors. The general matrix-free C_r of :mod:`.frechet` equals this form for a cubic F
 (checked in the tests) and is available from :func:`reduced_cubic`.
 
-Conventions (docs/model.md section 4.1, the paper's defaults): the cubic is taken at U*_ref
+Conventions (doc/model.md section 4.1, the paper's defaults): the cubic is taken at U*_ref
 under Eq. (aexp) and at the marched U* under Eq. (areproj) (``cubic_at=None``), and the
 eigenvalue derivatives use five-point stencils with ``fd_step`` = 0.05.
 """

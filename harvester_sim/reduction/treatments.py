@@ -2,7 +2,7 @@
 
 * Eq. (aexp): each retained eigenvalue Taylor-expanded to order K in dU* = U* - U*_ref,
   the derivatives by five-point central differences re-solving the eigenproblem
-  (docs/model.md section 4.1: step h = 0.05, nearest-eigenvalue matching), reassembled
+  (doc/model.md section 4.1: step h = 0.05, nearest-eigenvalue matching), reassembled
   block-diagonally. No inter-mode entry is ever formed.
 * Eq. (areproj): A_r = W^T A(U*) V on the frozen basis.
 """

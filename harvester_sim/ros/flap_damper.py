@@ -3,7 +3,7 @@
 ``ros2 run harvester_sim flap_damper`` starts node ``harvester_flap_damper``. On every
 sample the harvester publishes on ``joint_states`` it publishes one command
 u_delta = -``gain`` y on ``flap_moment`` (std_msgs/Float64), y the ``state`` of that
-sample (:class:`~harvester_sim.ros.flap_law.FlapLaw`), clamped to +-``max_flap_moment``;
+sample (:class:`~harvester_sim.control.flap_law.FlapLaw`), clamped to +-``max_flap_moment``;
 so it commands at the harvester's sample rate, and the harvester holds each command from
 its next step until the next one lands. The sample queue is one deep: a damper that fell
 behind commands from the newest sample, never from a stale one. Topics, relative to this node's namespace:
@@ -16,7 +16,7 @@ behind commands from the newest sample, never from a stale one. Topics, relative
 The default law, u_delta = +0.2666 xi (plunge feedback), is the single-state gain that
 raises the closed-loop stability boundary of the default harvester (plunge, chi = 0.2,
 r = 1) most at 50 samples/s with a sample of latency: from U* = 6.3069 to 6.8947
-(README, "flap_damper"). ``enabled`` false releases the flap (one zero command) and
+(doc/controllers.md). ``enabled`` false releases the flap (one zero command) and
 stops commanding.
 """
 from __future__ import annotations

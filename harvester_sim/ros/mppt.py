@@ -7,7 +7,7 @@
    range (the parameter descriptor) and ``model``;
 2. the target's running limit-cycle estimate, ``lco`` in the target's namespace
    (``nfom/lco`` for ``model: both``), feeds the ROS-free
-   :class:`~harvester_sim.ros.perturb_observe.Tracker`;
+   :class:`~harvester_sim.control.perturb_observe.Tracker`;
 3. each r the tracker asks for is sent to the target's ``set_parameters`` service.
 
 It publishes ``mppt/r`` (each r it set; the last one latched), ``mppt/mean_power`` (each

@@ -137,7 +137,7 @@ def linear_table(speeds=BRANCH_SPEEDS, *, harvester: Harvester = CASE, u_ref: fl
                  basis: str = BASIS, orders=(1, 2, 3)) -> dict:
     """tab:linear: growth rate of the flutter branch, FOM and both reduced operators.
 
-    The branch is followed from the least-stable pair at U*_ref (docs/model.md, section 5);
+    The branch is followed from the least-stable pair at U*_ref (doc/model.md, section 5);
     Hopf points are the lowest zero crossings of max Re eig in the table's range.
     ``order_study`` gives the Eq. (aexp) growth rate at the last speed for each order K.
     """

@@ -115,7 +115,7 @@ def run_lco(args) -> int:
                     f"{k} {fmt(v, '+.2f')}" for k, v in c["errors"].items()))
             if (c.get("substeps") or 1) > 1:
                 lines.append(f"       marched with up to {c['substeps']} Heun sub-steps per --dt "
-                             "(the step rule: README, 'The march and its step')")
+                             "(the step rule: doc/march.md)")
             for model, case in (("", c), ("NFOM: ", c.get("nfom") or {})):
                 if case.get("warning"):
                     lines.append(f"       warning: {model}{case['warning']}")

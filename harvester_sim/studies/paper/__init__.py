@@ -19,7 +19,7 @@ The modules, in the order data flows:
 
 Cells are of two kinds. "formulation" cells test the model and its procedures.
 tab:coupling depends on an eigenvector normalisation the paper does not state
-(docs/model.md); its cells are "normalisation-dependent" and counted separately.
+(doc/model.md); its cells are "normalisation-dependent" and counted separately.
 
 The quick set (``quick=True``, for CI, a few seconds) is a subset of the same cells,
 with the same batched march: tab:romfom is swept at three speeds (so the sweep's

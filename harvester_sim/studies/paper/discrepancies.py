@@ -22,7 +22,7 @@ KNOWN_DISCREPANCIES = {
         "14 matches the state count without the transducer (its errors, 0.00, agree)",
     **{("text", f"cost_simulated_time_ratio_{t}"):
        "depends on the march driver, not the model: here NFOM and NROM stop alike once their "
-       "own operator is stable and the amplitude falls (docs/model.md, NFOM march); the "
+       "own operator is stable and the amplitude falls (doc/model.md, NFOM march); the "
        "paper's NFOM 'stops on the spectrum' while its NROM 'waits for the transient'. "
        "Stopping the NFOM after one block at U* = 6.2 and 6.3 and marching the NROM there to "
        "the 1e-9 floor (4 and 24 blocks under Eq. (areproj); 6 blocks at 6.2 under Eq. (aexp)), "

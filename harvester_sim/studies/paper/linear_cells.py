@@ -215,13 +215,13 @@ def linear_part(run: PaperRun, ctx: dict, progress=None) -> None:
 # ---------------------------------------------------------------- tab:coupling
 
 def coupling_part(run: PaperRun, ctx: dict, progress=None) -> None:
-    """tab:coupling and its Section 5.7 numbers: normalisation-dependent (docs/model.md)."""
+    """tab:coupling and its Section 5.7 numbers: normalisation-dependent (doc/model.md)."""
     paper = load()["tab:coupling"]
     table = run.table("tab:coupling", "Largest |entry| of A_r(aexp, K = 3) - A_r(areproj) in the "
                       "retained-mode and inter-mode blocks (normalisation-dependent)")
     result = study.coupling_table()
     table.notes.append("These entries depend on the scaling of the eigenvectors, which the "
-                       "paper does not state (docs/model.md, tab:coupling); this run uses "
+                       "paper does not state (doc/model.md, tab:coupling); this run uses "
                        f"{result['normalisation']}. They are counted separately from the "
                        "formulation cells. In every normalisation both blocks vanish at "
                        "U*_ref and Eq. (aexp) has no inter-mode entry: largest computed "

@@ -100,7 +100,7 @@ def write_report(run, out) -> Path:
              "identity any correct implementation meets) and repeats (a quantity already "
              "counted, quoted again) are shown for reading, with the reason, but not counted.\n",
              "tab:coupling depends on an eigenvector normalisation that the paper does not state "
-             "(docs/model.md): its cells are reported but marked *normalisation-dependent* "
+             "(doc/model.md): its cells are reported but marked *normalisation-dependent* "
              "and counted separately, not as mismatches of the formulation.\n",
              f"Wall time of this run: {run.wall_s:.1f} s"
              + (" (quick set; the full run is `harvester-sim paper --out DIR`)." if run.quick else ".")
