@@ -125,7 +125,25 @@ class Chunk:
 
 
 class LiveMarch:
-    """The real-time march (see the module docstring for the change rules)."""
+    """The real-time march (see the module docstring for the change rules).
+
+    Parameters
+    ----------
+    config : dict
+        The node's parameters (:func:`harvester_sim.live.parameters.defaults` and
+        changes); the keys of :data:`~harvester_sim.live.parameters.MODEL_KEYS` are read.
+    systems : dict, optional
+        {model name: PolynomialSystem} already built for ``config``.
+
+    Examples
+    --------
+    >>> from harvester_sim.live.march import LiveMarch
+    >>> from harvester_sim.live.parameters import defaults
+    >>> march = LiveMarch(defaults())
+    >>> chunk = march.advance(1400)          # at U* = 7, omega_alpha = 10: one second
+    >>> len(chunk), round(march.sim_time, 9), march.tau, chunk.full["nfom"].shape
+    (1400, 1.0, 70.0, (1400, 15))
+    """
 
     def __init__(self, config: dict, systems: dict[str, PolynomialSystem] | None = None):
         self.config = checked_config(config)

@@ -180,6 +180,35 @@ def read_log(path, topics=None) -> Log:
     Raises ValueError (one line) if the file is missing, not MCAP, or not readable as
     MCAP (no valid header record). A truncated or damaged file is not an error: its
     readable part is returned with ``truncated`` saying where and why it ends.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A bag folder or an ``.mcap`` file.
+    topics : collection of str, optional
+        The topics whose messages are kept.
+
+    Returns
+    -------
+    Log
+        Schemas, channels, metadata, the messages kept, counts per topic, and whether the
+        file is ``complete``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from std_msgs.msg import Float64
+    >>> from harvester_sim.logs import McapLogger, read_log
+    >>> path = Path(tempfile.mkdtemp()) / "run.mcap"
+    >>> with McapLogger(path, {"model": "nfom"}) as logger:
+    ...     logger.add_channel("/voltage", "std_msgs/msg/Float64")
+    ...     logger.write("/voltage", Float64(data=0.5), 1_000_000)
+    >>> log = read_log(path)
+    >>> log.complete, log.topics()["/voltage"]["count"], log.config
+    (True, 1, {'model': 'nfom'})
+    >>> log.decode("/voltage")
+    [(1000000, Float64(data=0.5))]
     """
     from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
                               Schema, Statistics)

@@ -105,7 +105,32 @@ def _options(dt, block_steps, tol, max_blocks, floor):
 
 
 def find_lco(system: PolynomialSystem, x0=None, **options) -> LcoResult:
-    """The block march of one case; see :func:`find_lcos` for the options."""
+    """The block march of one case (paper Section 4).
+
+    Parameters
+    ----------
+    system : PolynomialSystem
+        The case, NFOM or NROM.
+    x0 : array_like, optional
+        Initial state in the system's coordinates; None for the paper's initial condition.
+    **options
+        The options of :func:`find_lcos` (dt, block_steps, tol, max_blocks, floor,
+        keep_history, strict, ...).
+
+    Returns
+    -------
+    LcoResult
+        The status (converged, period-two, decayed, unconverged, diverged) and, on a
+        cycle, its measurement.
+
+    Examples
+    --------
+    >>> from harvester_sim.march import find_lco
+    >>> from harvester_sim.model import nfom
+    >>> result = find_lco(nfom(7.0))
+    >>> result.status, result.blocks, round(result.alpha_deg, 4), round(result.period, 2)
+    ('converged', 3, 3.0015, 74.31)
+    """
     return find_lcos([system], None if x0 is None else np.asarray(x0, dtype=float)[None],
                      **options)[0]
 

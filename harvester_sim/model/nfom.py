@@ -176,6 +176,30 @@ def nfom(u_star: float, section: Section = Section(), aero: Aerodynamics = Aerod
     f(x) = [0; -M^-1 f_nl(q); 0; 0] with f_nl of Eq. (nonlin); springs whose cubic and
     quintic coefficients both vanish are dropped (only the pitch spring, for the paper).
     B is :func:`input_matrix`.
+
+    Parameters
+    ----------
+    u_star : float
+        Reduced velocity U* = U / (b omega_alpha), in [1, 20].
+    section : Section
+        The aerofoil section (the paper's by default).
+    aero : Aerodynamics
+        The Wagner and Küssner coefficients (the paper's by default).
+    harvester : Harvester
+        Mounting, coupling chi and load r of the transducer (``mounting="none"``: the
+        14-state baseline without it).
+
+    Returns
+    -------
+    PolynomialSystem
+        The system, its ``case`` naming the model and the case.
+
+    Examples
+    --------
+    >>> from harvester_sim.model import Harvester, nfom
+    >>> system = nfom(7.0, harvester=Harvester("plunge", chi=0.2, r=1.0))
+    >>> system.n, system.case.model, system.inputs
+    (15, 'nfom', 2)
     """
     u = check_u_star(u_star)
     mats = matrices(u, section, aero, harvester)

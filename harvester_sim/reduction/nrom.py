@@ -107,19 +107,40 @@ def nrom(u_star: float, harvester: Harvester = Harvester(), *, basis="critical,s
 
     Parameters
     ----------
-    u_star : marched reduced velocity.
-    harvester : the case; the basis is built from A(U*_ref) of this same system.
-    basis : mode sets by mechanism, ``"critical,second"`` (the paper's four states) or
-        any comma list of critical, second, flap, electrical, full.
-    u_ref : construction point U*_ref.
-    treatment : ``"reproject"`` (Eq. (areproj)) or ``"expand"`` (Eq. (aexp)).
-    order : expansion order K of Eq. (aexp).
-    fd_step : step h of the five-point eigenvalue-derivative stencils.
-    cubic_at : U* of the cubic operator: ``"u_ref"``, ``"u_star"``, or None for the
-        paper's convention (U*_ref under expand, U* under reproject).
+    u_star : float
+        The marched reduced velocity.
+    harvester : Harvester
+        The case; the basis is built from A(U*_ref) of this same system.
+    basis : str
+        Mode sets by mechanism, ``"critical,second"`` (the paper's four states) or any
+        comma list of critical, second, flap, electrical, full.
+    u_ref : float
+        Construction point U*_ref.
+    treatment : {"reproject", "expand"}
+        Eq. (areproj) or Eq. (aexp).
+    order : int
+        Expansion order K of Eq. (aexp).
+    fd_step : float
+        Step h of the five-point eigenvalue-derivative stencils.
+    cubic_at : {"u_ref", "u_star"} or None
+        U* of the cubic operator; None for the paper's convention (U*_ref under expand,
+        U* under reproject).
+    section, aero : Section, Aerodynamics
+        As for :func:`~harvester_sim.model.nfom.nfom`.
 
-    Returns a system with ``basis`` = V (N, q), ``projector`` = W^T (q, N) and input
-    matrix ``b`` = W^T B(U*) (q, 2).
+    Returns
+    -------
+    PolynomialSystem
+        The reduced system, with ``basis`` = V (N, q), ``projector`` = W^T (q, N) and
+        input matrix ``b`` = W^T B(U*) (q, 2).
+
+    Examples
+    --------
+    >>> from harvester_sim.model import Harvester
+    >>> from harvester_sim.reduction import nrom
+    >>> rom = nrom(7.5, Harvester("plunge", 0.2, 1.0))
+    >>> rom.n, rom.basis.shape, rom.case.treatment
+    (4, (15, 4), 'reproject')
     """
     u = check_u_star(u_star)
     treatment = check_treatment(treatment)

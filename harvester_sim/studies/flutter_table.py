@@ -16,7 +16,24 @@ def flutter_speed(harvester: Harvester) -> float:
 
 
 def flutter_table() -> dict:
-    """Every cell of tab:flutter computed, beside the paper's printed value."""
+    """Every cell of tab:flutter computed, beside the paper's printed value.
+
+    Returns
+    -------
+    dict
+        ``rows``: one {mounting, chi, r, u_star_flutter, paper, agrees} per cell (each
+        :func:`flutter_speed` of its harvester); ``baseline``: U*_F without a harvester;
+        ``paper_baseline``: the printed one.
+
+    Examples
+    --------
+    The table's first cell, plunge mounting at chi = 0.05, r = 0.01:
+
+    >>> from harvester_sim.model import Harvester
+    >>> from harvester_sim.studies.flutter_table import flutter_speed
+    >>> round(flutter_speed(Harvester("plunge", 0.05, 0.01)), 4)    # printed: 6.3246
+    6.3246
+    """
     paper = load()["tab:flutter"]
     rs = [float(r) for r in paper["r"]]
     rows = []

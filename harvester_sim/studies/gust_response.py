@@ -104,9 +104,38 @@ def _quantities(x_full: np.ndarray, factor: float | None) -> dict:
 def gust_response(system: PolynomialSystem, kind: str, *, amplitude: float = 0.01, k: float = 0.1,
                   dryden: Dryden | None = None, seed: int = 0, duration: float | None = None,
                   dt: float = 0.05, method: str = "linear") -> dict:
-    """The response of ``system`` (below flutter) to the gust ``kind``; see the module
-    docstring. Returns {"gust", "method", "dt", "duration", "growth_rate", "summary",
-    "history": {"tau", "w_g", "xi", "alpha_deg", "delta_deg", "v", "power"}}."""
+    """The response of ``system`` (below flutter) to the gust ``kind``; see the module docstring.
+
+    Parameters
+    ----------
+    system : PolynomialSystem
+        NFOM or NROM, linearly stable (below flutter).
+    kind : {"step", "sine", "dryden"}
+        The gust.
+    amplitude, k : float
+        Step or sine amplitude of w_g, and the sine's reduced frequency.
+    dryden : Dryden, optional
+        The turbulence of a ``"dryden"`` gust; ``seed`` its realisation.
+    duration, dt : float
+        Length of the history and its step, in tau.
+    method : {"linear", "march"}
+        The exact linear plant, or the Heun march of the nonlinear system.
+
+    Returns
+    -------
+    dict
+        {"gust", "method", "dt", "duration", "growth_rate", "summary", "history": {"tau",
+        "w_g", "xi", "alpha_deg", "delta_deg", "v", "power"}}; ``summary`` holds the exact
+        linear results beside those measured on the history.
+
+    Examples
+    --------
+    >>> from harvester_sim.model import nfom
+    >>> from harvester_sim.studies.gust_response import gust_response
+    >>> out = gust_response(nfom(6.0), "step", amplitude=0.01, duration=300.0)
+    >>> out["summary"]["linear"]["static"]["xi"], round(out["summary"]["history"]["peak"]["v"], 4)
+    (-0.18, 0.0421)
+    """
     amplitude, k, duration, dt, n = _check(kind, method, amplitude, k, duration, dt)
     if kind == "dryden" and not isinstance(dryden, Dryden):
         raise ValueError("a dryden gust needs the turbulence (intensity, length scale)")

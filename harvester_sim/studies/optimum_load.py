@@ -115,13 +115,27 @@ def optimum_load(u_star: float = 7.0, mounting: str = "plunge", chi: float = 0.2
         [r* / span, r* span].
     xtol : absolute tolerance of the maximisation in ln r.
 
-    Returns a dict: the case; r_star, the measurement there (mean_power, mean_power_ref,
-    alpha_deg, v, period, omega); at_bound (r* is an end of ``bounds``); flatness
-    ([{factor, r, mean_power, relative}] at r* x 0.9 and 1.1, relative = P/P* - 1);
-    band {tolerance, r_low, r_high} (None where the band reaches past the curve); curve
-    [{r, mean_power, mean_power_ref, relative}]; unimodal (the curve rises, then falls:
-    when False, r* is the local maximum found from ``r_start``); evaluations (orbits
-    computed).
+    Returns
+    -------
+    dict
+        The case; r_star, the measurement there (mean_power, mean_power_ref, alpha_deg,
+        v, period, omega); at_bound (r* is an end of ``bounds``); flatness ([{factor, r,
+        mean_power, relative}] at r* x 0.9 and 1.1, relative = P/P* - 1); band
+        {tolerance, r_low, r_high} (None where the band reaches past the curve); curve
+        [{r, mean_power, mean_power_ref, relative}]; unimodal (the curve rises, then
+        falls: when False, r* is the local maximum found from ``r_start``); evaluations
+        (orbits computed).
+
+    Examples
+    --------
+    The optimum at plunge, chi = 1, U* = 7, searched near it (the full search from
+    r = 1 finds the same r*):
+
+    >>> from harvester_sim.studies.optimum_load import optimum_load
+    >>> best = optimum_load(7.0, "plunge", 1.0, bounds=(1.7, 2.1), r_start=1.9, points=2,
+    ...                     span=1.05, xtol=1e-3)
+    >>> round(best["r_star"], 2), f"{best['mean_power']:.4e}"
+    (1.91, '2.3424e-03')
     """
     u_star = check_u_star(u_star)
     harvester = Harvester(mounting=mounting, chi=chi)       # validates mounting and chi

@@ -63,8 +63,37 @@ def power_map(u_star: float = 7.0, mounting: str = "plunge", chis=DEFAULT_CHIS, 
     (dt, block_steps, tol, max_blocks, floor, backend). ``progress(done, total)`` is
     called as cells finish.
 
-    Returns {"u_star", "mounting", "chis", "rs", "cells": [...], "optimum": {chi, r,
-    mean_power_ref} or None, "counts": {status: number}}.
+    Parameters
+    ----------
+    u_star : float
+        The flow speed of the map.
+    mounting : {"plunge", "pitch", "flap"}
+        Where the transducer sits.
+    chis, rs : sequence of float
+        The grid (the paper's by default).
+    section, aero : Section, Aerodynamics
+        As for :func:`~harvester_sim.model.nfom.nfom`.
+    executor : concurrent.futures.Executor, optional
+        Where the cells are marched (None: here, in one batch).
+    chunks : int, optional
+        Batches sent to ``executor``.
+    progress : callable, optional
+        ``progress(done, total)``.
+    **lco_options
+        Options of :func:`~harvester_sim.march.find_lcos`.
+
+    Returns
+    -------
+    dict
+        {"u_star", "mounting", "chis", "rs", "cells": [...], "optimum": {chi, r,
+        mean_power_ref} or None, "counts": {status: number}}.
+
+    Examples
+    --------
+    >>> from harvester_sim.studies.power_map import power_map
+    >>> result = power_map(7.0, "plunge", chis=[0.2], rs=[1.0])
+    >>> result["counts"], f"{result['optimum']['mean_power_ref']:.4e}"
+    ({'converged': 1}, '1.7990e-05')
     """
     u_star = check_u_star(u_star)
     Harvester(mounting=mounting)  # validates the mounting

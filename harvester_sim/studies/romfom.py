@@ -70,10 +70,34 @@ def romfom_table(speeds=ROMFOM_SPEEDS, *, harvester: Harvester = CASE, u_ref: fl
                  basis: str = BASIS, progress=None, **options) -> dict:
     """tab:romfom: NFOM and both NROMs at every speed, errors in per cent.
 
-    Rows, one per (U*, treatment): u_star, treatment, status (of the NROM), nfom_status,
-    alpha_nfom_deg, alpha_deg and period (of the NROM), errors {alpha, xi, delta, v,
-    mean_power, period}, paper (the printed errors, where printed). ``blocks`` totals
-    the blocks of 1000 tau each model marched over the sweep (simulated time, Section 5.5).
+    Parameters
+    ----------
+    speeds : sequence of float
+        The U* of the rows (the paper's by default).
+    harvester : Harvester
+        The case (the paper's: plunge, chi = 0.2, r = 1).
+    u_ref, basis : float, str
+        The NROMs' construction point and basis.
+    progress : callable, optional
+        ``progress(done, total)`` as the marches finish.
+    **options
+        Options of :func:`~harvester_sim.march.find_lcos`.
+
+    Returns
+    -------
+    dict
+        ``rows``, one per (U*, treatment): u_star, treatment, status (of the NROM),
+        nfom_status, alpha_nfom_deg, alpha_deg and period (of the NROM), errors {alpha,
+        xi, delta, v, mean_power, period}, paper (the printed errors, where printed).
+        ``blocks`` totals the blocks of 1000 tau each model marched over the sweep
+        (simulated time, Section 5.5).
+
+    Examples
+    --------
+    >>> from harvester_sim.studies.romfom import romfom_table
+    >>> row = romfom_table(speeds=(7.0,))["rows"][0]
+    >>> row["treatment"], round(row["errors"]["v"], 2), row["paper"]["v"]
+    ('expand', -21.93, '-21.93')
     """
     speeds = [float(u) for u in speeds]
     systems = [nfom(u, harvester=harvester) for u in speeds]
