@@ -73,4 +73,5 @@ def _plain_text(app, what, name, obj, options, lines):
 
 
 def setup(app):
+    """Register the docstring reading."""
     app.connect("autodoc-process-docstring", _plain_text, priority=100)  # before numpydoc

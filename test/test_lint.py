@@ -1,5 +1,5 @@
 """ruff (ruff.toml: pyflakes, pycodestyle, import order, numpy docstrings on the public
-API) finds nothing in the package, the tests and the benchmarks."""
+API) finds nothing in the package, the tests, the benchmarks and the docs' conf.py."""
 from __future__ import annotations
 
 import subprocess
@@ -20,6 +20,6 @@ def ruff() -> str:
 
 def test_ruff_finds_nothing():
     out = subprocess.run([ruff(), "check", "--no-cache", "--output-format", "concise",
-                          "harvester_sim", "test", "bench"],
+                          "harvester_sim", "test", "bench", "doc"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
