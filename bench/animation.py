@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from harvester_sim.logs.run_data import load_run
 from harvester_sim.logs.writer import McapLogger
 from harvester_sim.march import initial_state, integrate
 from harvester_sim.model import nfom
-from harvester_sim.logs.run_data import load_run
 from harvester_sim.plots.animation import GifWriter, RunFigure
 from harvester_sim.reduction import nrom
 from harvester_sim.ros import messages

@@ -26,9 +26,9 @@ def write_run_log(path, schedule, *, models=("nfom", "nrom"), record_every=2,
     {topic: [values]}, "end_ns": last time, "config"}."""
     from rclpy.qos import qos_profile_parameter_events
 
+    from harvester_sim.logs.writer import McapLogger
     from harvester_sim.march import initial_state, integrate
     from harvester_sim.model import Harvester
-    from harvester_sim.logs.writer import McapLogger
     from harvester_sim.ros import messages
 
     harvester = Harvester(mounting=mounting, chi=chi, r=r)

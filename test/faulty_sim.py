@@ -12,8 +12,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from harvester_sim.ros import node
 from harvester_sim.live.march import LiveMarch
+from harvester_sim.ros import node
 
 
 def trap(doors: Path, door: str, method, once: bool):

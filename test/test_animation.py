@@ -19,9 +19,8 @@ from PIL import Image
 pytest.importorskip("rclpy")
 
 from harvester_sim.cli.main import main  # noqa: E402
-from harvester_sim.model.geometry import (FLAP_COLOUR, FLAP_EDGE_COLOUR,  # noqa: E402
-                                          section_geometry)
 from harvester_sim.logs.run_data import load_run  # noqa: E402
+from harvester_sim.model.geometry import FLAP_COLOUR, FLAP_EDGE_COLOUR, section_geometry  # noqa: E402
 from harvester_sim.plots.animation import SIZE, RunFigure, frame_times  # noqa: E402
 
 DT = 0.02           # s between logged states

@@ -17,9 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from harvester_sim.cli.main import main
-
 from _runlog import write_run_log
+from harvester_sim.cli.main import main
 
 TOO_BIG, TOO_SMALL = "1e308", "1e-300"
 
@@ -27,9 +26,10 @@ TOO_BIG, TOO_SMALL = "1e308", "1e-300"
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """Logs and paths the cases refer to, by name."""
-    from harvester_sim.logs import McapLogger
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
+
+    from harvester_sim.logs import McapLogger
 
     base = tmp_path_factory.mktemp("bad")
     good = base / "good.mcap"

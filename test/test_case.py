@@ -52,7 +52,6 @@ def test_a_log_that_does_not_record_its_case_is_refused(tmp_path, capsys):
     """compare and snapshot read the case from the log's own configuration: without the
     mounting and chi they say so (exit 2), instead of measuring a default harvester."""
     from _runlog import write_run_log
-
     from harvester_sim.cli.main import main
     from harvester_sim.logs import McapLogger, read_log
 

@@ -3,10 +3,9 @@ import json
 
 import numpy as np
 import pytest
+
 from _cli import as_command
-
 from harvester_sim.model import Harvester, jacobian
-
 
 run = as_command
 

@@ -11,7 +11,6 @@ pytest.importorskip("mcap")
 
 from _cli import in_process  # noqa: E402
 from _runlog import paper_schedule, write_run_log  # noqa: E402
-
 from harvester_sim.cli.main import main  # noqa: E402
 from harvester_sim.paper_values import Printed, load  # noqa: E402
 
@@ -137,8 +136,9 @@ def test_info_summary(short_log, capsys):
 
 
 def test_bad_input_is_one_line_and_exit_2(short_log, tmp_path, capsys):
-    from harvester_sim.logs import McapLogger
     from std_msgs.msg import Float64
+
+    from harvester_sim.logs import McapLogger
     text = tmp_path / "notes.mcap"
     text.write_text("hello")
     cut = tmp_path / "cut.mcap"

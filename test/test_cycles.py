@@ -14,10 +14,16 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.march.cycles import (alternates, classify, cycle_peaks, find_cycles,
-                                        integral, upward_crossings)
+from harvester_sim.march.cycles import (
+    alternates,
+    classify,
+    cycle_peaks,
+    find_cycles,
+    integral,
+    upward_crossings,
+)
 from harvester_sim.march.measure import measure_cycle, settled_cycle
-from harvester_sim.model.system import ALPHA, DELTA, V, XI
+from harvester_sim.model.system import ALPHA, DELTA, XI, V
 
 PERIOD = 74.0
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True,
@@ -219,8 +225,8 @@ def test_verdict_and_tab_romfom_errors_are_the_same_at_every_rate(both_at_7_5):
 def test_the_live_estimate_and_the_log_comparison_agree(both_at_7_5):
     """The node's lco estimate (its own history) and compare (on the published samples)
     apply the same rule: the same status, the same cycle to 1e-4."""
-    from harvester_sim.logs.compare import settle
     from harvester_sim.live.march import HISTORY_TAU
+    from harvester_sim.logs.compare import settle
 
     live, chunk = both_at_7_5
     for model in ("nfom", "nrom"):

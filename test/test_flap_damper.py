@@ -15,12 +15,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harvester_sim.control.flap_law import FlapLaw, march_loop
 from harvester_sim.linear.closed_loop import FlapFeedback, closed_loop_flutter
 from harvester_sim.march import find_lco, initial_state, integrate
 from harvester_sim.model import nfom
-from harvester_sim.control.flap_law import FlapLaw, march_loop
-from ros_harness import (NodeProcess, check_descriptors, latest_status, nodes,  # noqa: F401
-                         probe, values)                              # (fixtures)
+from ros_harness import (  # noqa: F401
+    NodeProcess,
+    check_descriptors,
+    latest_status,
+    nodes,
+    probe,  # (fixtures)
+    values,
+)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")

@@ -12,12 +12,17 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from harvester_sim.control.flap_law import (
+    FEEDBACK_STATES,
+    MAX_FLAP_MOMENT,
+    MAX_GAIN,
+    FlapLaw,
+    march_loop,
+)
 from harvester_sim.linear.closed_loop import FlapFeedback, closed_loop_flutter
 from harvester_sim.march import initial_state, integrate
 from harvester_sim.model import nfom
 from harvester_sim.model.system import FLAP_MOMENT, FULL_STATE_NAMES
-from harvester_sim.control.flap_law import (FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw,
-                                        march_loop)
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 gains = st.floats(-MAX_GAIN, MAX_GAIN, allow_nan=False)

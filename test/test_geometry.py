@@ -15,8 +15,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.model.geometry import (NEGATIVE, NEUTRAL, POSITIVE, half_thickness, outline,
-                                          section_geometry, section_label, voltage_colour)
+from harvester_sim.model.geometry import (
+    NEGATIVE,
+    NEUTRAL,
+    POSITIVE,
+    half_thickness,
+    outline,
+    section_geometry,
+    section_label,
+    voltage_colour,
+)
 from harvester_sim.model.parameters import Section
 
 A, C = -0.5, 0.5

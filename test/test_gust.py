@@ -16,7 +16,15 @@ from scipy.special import hankel2, jv
 
 from harvester_sim.linear.response import frequency_response, linear_march
 from harvester_sim.march import initial_state, integrate
-from harvester_sim.model import BASELINE, Aerodynamics, Harvester, PolynomialSystem, Section, matrices, nfom
+from harvester_sim.model import (
+    BASELINE,
+    Aerodynamics,
+    Harvester,
+    PolynomialSystem,
+    Section,
+    matrices,
+    nfom,
+)
 from harvester_sim.model.system import ALPHA, GUST, XI
 from harvester_sim.reduction import nrom
 

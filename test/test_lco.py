@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from _cli import in_process
-
 from harvester_sim.march import find_lco, find_lcos
 from harvester_sim.march.block_march import LCO_KEYS
 from harvester_sim.model import Harvester, nfom

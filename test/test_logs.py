@@ -224,9 +224,10 @@ def test_schema_text_is_the_rosbag2_concatenation(tmp_path):
 
 
 def test_qos_yaml_round_trip():
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from harvester_sim.logs.ros2_profile import qos_yaml
     import yaml
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from harvester_sim.logs.ros2_profile import qos_yaml
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     profile = yaml.safe_load(qos_yaml(qos))[0]
@@ -351,6 +352,7 @@ def test_truncated_file_reads_to_the_last_complete_chunk(tmp_path):
 def test_the_end_and_the_summary_are_verified(tmp_path):
     """Complete means: footer, closing magic, summary CRC and statistics all check out."""
     import random
+
     from std_msgs.msg import Float64
     path = tmp_path / "whole.mcap"
     with McapLogger(path, {}) as log:
@@ -382,8 +384,9 @@ def test_the_end_and_the_summary_are_verified(tmp_path):
 def _node_messages():
     """One message of every topic the node logs, as its own functions build them."""
     import numpy as np
-    from harvester_sim.ros import messages
+
     from harvester_sim.live.parameters import defaults
+    from harvester_sim.ros import messages
     x = np.linspace(-0.7, 1.3, 15)
     estimate = {"alpha_deg": 3.0, "xi": 0.13, "delta_deg": 0.37, "v": 0.067, "period": 74.4,
                 "omega": 0.0845, "mean_power": 4.5e-4, "mean_power_ref": 1.8e-5,
@@ -414,6 +417,7 @@ def test_logged_cdr_bytes_equal_an_independent_serializer():
     message type the node logs; rclpy's own bytes differ only in the padding."""
     from rclpy.serialization import serialize_message
     from rosbags.typesys import Stores, get_typestore
+
     from harvester_sim.logs.cdr import layout, serialize
     store = get_typestore(Stores.ROS2_JAZZY)
     for type_name, msgs in _node_messages().items():

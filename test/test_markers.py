@@ -123,9 +123,9 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(start, p
     """Paused at the initial condition (alpha = 1e-3 rad, all else 0; for the NROM its
     reconstruction V W^T x0): the markers draw exactly that state; they arrive at
     marker_rate per wall second."""
-    from harvester_sim.march import initial_state
     from harvester_sim.live.march import build_systems
     from harvester_sim.live.parameters import defaults
+    from harvester_sim.march import initial_state
     systems = build_systems({**defaults(), "model": "both"})
     start_states = {name: s.reconstruct(initial_state(s)) for name, s in systems.items()}
 

@@ -14,8 +14,14 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import (NodeProcess, check_descriptors, latest_status, nodes,  # noqa: F401
-                         probe, values)                              # (fixtures)
+from ros_harness import (  # noqa: F401
+    NodeProcess,
+    check_descriptors,
+    latest_status,
+    nodes,
+    probe,  # (fixtures)
+    values,
+)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")

@@ -7,8 +7,16 @@ from __future__ import annotations
 
 import pytest
 
-from ros_harness import (Services, burst, latest_status, percentile, probe, round_trips,  # noqa: F401
-                         start, values)
+from ros_harness import (  # noqa: F401
+    Services,
+    burst,
+    latest_status,
+    percentile,
+    probe,
+    round_trips,
+    start,
+    values,
+)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")

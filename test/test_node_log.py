@@ -2,8 +2,6 @@
 every message of every topic byte for byte what an independent CDR writer produces."""
 from __future__ import annotations
 
-import json
-
 import pytest
 import yaml
 

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 import yaml
 
-from harvester_sim.march import initial_state, integrate
-from harvester_sim.model import Harvester, nfom
-from harvester_sim.model.system import ALPHA, V, XI
 from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.pacing import Pacer
 from harvester_sim.live.parameters import BY_NAME, PARAMETERS, check, defaults
+from harvester_sim.march import initial_state, integrate
+from harvester_sim.model import Harvester, nfom
+from harvester_sim.model.system import ALPHA, XI, V
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -12,8 +12,14 @@ import pytest
 from harvester_sim.march import find_lco, integrate, measure_cycle
 from harvester_sim.march.block_march import LCO_KEYS
 from harvester_sim.model import Harvester, PolynomialSystem, nfom
-from harvester_sim.orbits import (branch_from_hopf, crosscheck, hopf_point, lco_shooting,
-                                  orbit_on, solve)
+from harvester_sim.orbits import (
+    branch_from_hopf,
+    crosscheck,
+    hopf_point,
+    lco_shooting,
+    orbit_on,
+    solve,
+)
 from harvester_sim.orbits.marches import alternation_decay, march_attractors
 from harvester_sim.paper_values import load, printed
 

@@ -257,8 +257,8 @@ def test_closed_loop_on_the_live_march_reaches_the_offline_optimum(optima):
     every 2000 tau and commands landing 200 tau late: within 0.1 % of the offline optimum
     power and holding there; then U* = 7.5 and it follows."""
     from harvester_sim.live.march import LiveMarch
-    from harvester_sim.ros.messages import LCO_KEYS
     from harvester_sim.live.parameters import defaults
+    from harvester_sim.ros.messages import LCO_KEYS
 
     march = LiveMarch({**defaults(), "chi": 1.0, "r": 0.3})
     tracker = Tracker(0.3, 1e-3, 1e3)

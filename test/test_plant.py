@@ -14,16 +14,28 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from _cli import as_command
-
 from harvester_sim.linear import nfom_flutter
-from harvester_sim.linear.closed_loop import (FlapFeedback, best_gain, closed_loop_flutter,
-                                              flutter_speed_vs_gain, gain_bound, parse_gains)
+from harvester_sim.linear.closed_loop import (
+    FlapFeedback,
+    best_gain,
+    closed_loop_flutter,
+    flutter_speed_vs_gain,
+    gain_bound,
+    parse_gains,
+)
 from harvester_sim.linear.response import frequency_response, stationary_covariance, zoh
 from harvester_sim.march import initial_state, integrate, integrate_batch, integrate_reference
 from harvester_sim.march.kernel import HAVE_NUMBA
-from harvester_sim.model import (BASELINE, Aerodynamics, Harvester, Section, input_matrix,
-                                 matrices, nfom)
-from harvester_sim.model.system import DELTA, FLAP_MOMENT, V, XI
+from harvester_sim.model import (
+    BASELINE,
+    Aerodynamics,
+    Harvester,
+    Section,
+    input_matrix,
+    matrices,
+    nfom,
+)
+from harvester_sim.model.system import DELTA, FLAP_MOMENT, XI, V
 from harvester_sim.model.turbulence import Dryden
 from harvester_sim.reduction import nrom
 from harvester_sim.studies.gust_response import gust_response

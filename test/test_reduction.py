@@ -9,9 +9,17 @@ import pytest
 from harvester_sim.model import BASELINE, Harvester, jacobian, matrices, nfom
 from harvester_sim.model.system import ALPHA
 from harvester_sim.paper_values import Printed, load
-from harvester_sim.reduction import (cubic_operator, eigenvalue_derivatives, expanded_operator,
-                                     nrom, parse_basis, quadratic_operator, reduced_cubic,
-                                     reduced_jacobian, reduction)
+from harvester_sim.reduction import (
+    cubic_operator,
+    eigenvalue_derivatives,
+    expanded_operator,
+    nrom,
+    parse_basis,
+    quadratic_operator,
+    reduced_cubic,
+    reduced_jacobian,
+    reduction,
+)
 from harvester_sim.reduction.treatments import expanded_eigenvalues
 
 CASE = Harvester("plunge", 0.2, 1.0)

@@ -169,9 +169,10 @@ def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
 
 
 def test_node_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_path):
-    from ros_harness import NodeProcess, Probe
     from rosgraph_msgs.msg import Clock
+
     from harvester_sim.logs import read_log
+    from ros_harness import NodeProcess, Probe
     path = tmp_path / "runs" / "killed.mcap"
     node = NodeProcess(ros_env, {"real_time_factor": 1.0, "sample_rate": 200.0,
                                  "log_path": str(path)}, tmp_path)
@@ -245,12 +246,13 @@ def test_plan_selects_by_time_topic_and_remap(small_log):
 def test_payloads_that_do_not_deserialise_are_left_out_and_counted(small_log, tmp_path):
     """Each logged payload must deserialise as its type to exactly its own length (or
     that length padded to 4 bytes, as DDS may pad); the others are not played."""
-    from harvester_sim.logs import McapLogger, read_log
-    from harvester_sim.logs.replay import plan
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
+
+    from harvester_sim.logs import McapLogger, read_log
     from harvester_sim.logs.cdr import serialize
+    from harvester_sim.logs.replay import plan
     path = tmp_path / "mixed.mcap"
     js = JointState(name=["a"], position=[1.0])
     exact = serialize(js)
@@ -277,6 +279,7 @@ def test_replay_bad_input(small_log, ros_env, tmp_path):
         assert message in done.stderr
     # a log whose JointState definition is another version than the installed one
     from mcap.writer import Writer
+
     from harvester_sim.logs.ros2_profile import message_definition
     other = tmp_path / "other_version.mcap"
     with open(other, "wb") as f:

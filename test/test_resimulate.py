@@ -17,9 +17,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from _cli import as_command
-from ros_harness import probe, start  # noqa: F401 (fixtures)
 from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.parameters import defaults
+from ros_harness import probe, start  # noqa: F401 (fixtures)
 
 ROUNDING = 1e-9
 

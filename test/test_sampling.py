@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.parameters import defaults

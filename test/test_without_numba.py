@@ -11,9 +11,8 @@ import time
 
 import pytest
 
-from harvester_sim.cli.main import main
-
 from _runlog import write_run_log
+from harvester_sim.cli.main import main
 
 BLOCK = "import sys; sys.modules['numba'] = None\n"
 RUNNER = BLOCK + r"""

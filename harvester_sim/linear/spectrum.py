@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.system import DELTA, V, XI, ALPHA
+from ..model.system import ALPHA, DELTA, XI, V
 
 MECHANISMS = {
     "critical": "critical flutter mode, pitch-plunge",

@@ -49,7 +49,7 @@ from ..march import initial_state, integrate
 from ..march.measure import WINDOW_TAU, settled_cycle
 from ..march.stability import StabilityError, StepGuard, march_stable
 from ..model import Harvester, nfom
-from ..model.system import GUST, INPUT_NAMES, V, PolynomialSystem
+from ..model.system import GUST, INPUT_NAMES, PolynomialSystem, V
 from ..model.turbulence import Dryden, DrydenGenerator
 from .parameters import GUST_KEYS, MODEL_KEYS, check
 

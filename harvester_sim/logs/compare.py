@@ -17,7 +17,7 @@ import numpy as np
 
 from ..march.cycles import SETTLE_CYCLES, SETTLE_TOL
 from ..march.measure import ERROR_KEYS, WINDOW_TAU, relative_errors, settled_cycle
-from ..model.system import ALPHA, DELTA, V, Case
+from ..model.system import ALPHA, DELTA, Case, V
 from .runs import NROM_KEYS, TOPICS, parameter_timeline, runs_of, segment_case, segments_of, tau_of
 
 __all__ = ["TOPICS", "compare", "figure_data", "measure_segment", "public", "settle"]

@@ -210,8 +210,17 @@ def read_log(path, topics=None) -> Log:
     >>> log.decode("/voltage")
     [(1000000, Float64(data=0.5))]
     """
-    from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
-                              Schema, Statistics)
+    from mcap.records import (
+        Channel,
+        Chunk,
+        DataEnd,
+        Footer,
+        Header,
+        Message,
+        Metadata,
+        Schema,
+        Statistics,
+    )
     from mcap.stream_reader import StreamReader, breakup_chunk
 
     path = resolve(path)

@@ -153,8 +153,13 @@ def qos_from_yaml(text: str):
     """An rclpy ``QoSProfile`` from ``offered_qos_profiles`` (first profile; rclpy default
     when empty). Accepts the integer policies of older rosbag2 versions too."""
     from rclpy.duration import Duration
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                           ReliabilityPolicy)
+    from rclpy.qos import (
+        DurabilityPolicy,
+        HistoryPolicy,
+        LivelinessPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
 
     profiles = yaml.safe_load(text) if text else None
     p = profiles[0] if isinstance(profiles, list) and profiles else {}

@@ -31,8 +31,16 @@ import threading
 from pathlib import Path
 
 from .cdr import serialize
-from .ros2_profile import (ROS_DISTRO, bag_metadata, message_definition, metadata_yaml,
-                           qos_profile_dict, qos_yaml, split_type, type_hash)
+from .ros2_profile import (
+    ROS_DISTRO,
+    bag_metadata,
+    message_definition,
+    metadata_yaml,
+    qos_profile_dict,
+    qos_yaml,
+    split_type,
+    type_hash,
+)
 
 METADATA_NAME = "harvester_sim"
 SUFFIX = ".mcap"

@@ -34,12 +34,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.parameters import check_real
-from ..model.system import ALPHA, CASE_KEYS, V, Case, PolynomialSystem
+from ..model.system import ALPHA, CASE_KEYS, Case, PolynomialSystem, V
 from .initial import initial_state
 from .kernel import advance, step_operators
 from .measure import PERIOD_TWO_TOL, measure_cycle
-from .stability import (DIVERGED, StabilityError, StepGuard, march_stable, needs_alpha_only,
-                        spring_amplitude)
+from .stability import (
+    DIVERGED,
+    StabilityError,
+    StepGuard,
+    march_stable,
+    needs_alpha_only,
+    spring_amplitude,
+)
 
 LCO_KEYS = ("status", "alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
             "mean_power_ref", "growth_rate", "blocks")

@@ -34,9 +34,17 @@ import numpy as np
 
 from ..model.nfom import power_reference_factor
 from ..model.parameters import Harvester, Section
-from ..model.system import ALPHA, DELTA, V, XI
-from .cycles import (SETTLE_CYCLES, SETTLE_TOL, alternates, classify, cycle_peaks,
-                     find_cycles, integral, upward_crossings)
+from ..model.system import ALPHA, DELTA, XI, V
+from .cycles import (
+    SETTLE_CYCLES,
+    SETTLE_TOL,
+    alternates,
+    classify,
+    cycle_peaks,
+    find_cycles,
+    integral,
+    upward_crossings,
+)
 
 PERIOD_TWO_TOL = SETTLE_TOL
 """Relative gap between the even and odd cycles above which a cycle is period-two."""

@@ -29,7 +29,7 @@ from functools import lru_cache
 import numpy as np
 
 from .parameters import MOUNTINGS, Section
-from .system import ALPHA, DELTA, V, XI
+from .system import ALPHA, DELTA, XI, V
 
 THICKNESS = 0.12
 """NACA 0012: maximum thickness 12 % of the chord."""

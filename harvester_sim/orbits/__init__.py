@@ -4,10 +4,9 @@ location of folds, symmetry-breaking and period-doubling, and branch switching. 
 path for the NFOM and every NROM: everything takes a PolynomialSystem, and a branch a
 callable ``build(parameter) -> PolynomialSystem``.
 """
-from .continuation import (Bifurcation, Branch, Continuation, branch_from_hopf, orbit_on,
-                           point_dict)
-from .hopf import HopfPoint, hopf_point
 from .case_orbit import crosscheck, find_orbit, lco_shooting
+from .continuation import Bifurcation, Branch, Continuation, branch_from_hopf, orbit_on, point_dict
+from .hopf import HopfPoint, hopf_point
 from .shooting import Orbit, ShootingError, solve
 
 __all__ = ["Bifurcation", "Branch", "Continuation", "HopfPoint", "Orbit", "ShootingError",

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from ..model.parameters import check_real
-from ..model.system import ALPHA, DELTA, V, XI, PolynomialSystem
+from ..model.system import ALPHA, DELTA, XI, PolynomialSystem, V
 from .flow import STEP, flow, steps_for
 
 MODES = ("half", "full")

@@ -20,13 +20,19 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-
-from ..logs.run_data import RunData, load_run
-from ..model.geometry import (FLAP_COLOUR, MAIN_COLOUR, NEGATIVE, POSITIVE, section_geometry,
-                              section_label, voltage_colour)
-from ..model.system import ALPHA, V
 from matplotlib.patches import Rectangle
 
+from ..logs.run_data import RunData, load_run
+from ..model.geometry import (
+    FLAP_COLOUR,
+    MAIN_COLOUR,
+    NEGATIVE,
+    POSITIVE,
+    section_geometry,
+    section_label,
+    voltage_colour,
+)
+from ..model.system import ALPHA, V
 from .section import SectionArtists
 from .style import NFOM_STYLE, NROM_STYLE, plt
 

@@ -9,8 +9,16 @@ from __future__ import annotations
 
 from matplotlib.patches import Polygon
 
-from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, FLAP_EDGE_COLOUR, MAIN_COLOUR,
-                              PLUNGE_ANCHOR, REST_COLOUR, SectionGeometry, voltage_colour)
+from ..model.geometry import (
+    EDGE_COLOUR,
+    FLAP_COLOUR,
+    FLAP_EDGE_COLOUR,
+    MAIN_COLOUR,
+    PLUNGE_ANCHOR,
+    REST_COLOUR,
+    SectionGeometry,
+    voltage_colour,
+)
 
 X_LIMITS = (-1.35, 1.35)
 Z_LIMITS = (-0.75, PLUNGE_ANCHOR + 0.15)

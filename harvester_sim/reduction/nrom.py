@@ -21,14 +21,28 @@ from functools import lru_cache, partial
 
 import numpy as np
 
-from ..model import (Aerodynamics, Harvester, PolynomialSystem, Section, check_u_star,
-                     input_matrix, jacobian, nfom)
-from ..model.system import Case
+from ..model import (
+    Aerodynamics,
+    Harvester,
+    PolynomialSystem,
+    Section,
+    check_u_star,
+    input_matrix,
+    jacobian,
+    nfom,
+)
 from ..model.parameters import check_real
+from ..model.system import Case
 from .basis import Basis, modal_basis, parse_basis
 from .frechet import DEFAULT_STEP, SymmetricCubic, cubic_operator
-from .treatments import (DEFAULT_FD_STEP, check_order, check_treatment, eigenvalue_derivatives,
-                         expanded_operator, reprojected_operator)
+from .treatments import (
+    DEFAULT_FD_STEP,
+    check_order,
+    check_treatment,
+    eigenvalue_derivatives,
+    expanded_operator,
+    reprojected_operator,
+)
 
 CUBIC_AT = (None, "u_ref", "u_star")
 

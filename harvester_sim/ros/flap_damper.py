@@ -30,9 +30,9 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from . import messages
 from ..control.flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
 from ..live.parameters import Spec, refusal
+from . import messages
 from .descriptors import declare, integers_as_doubles
 from .startup import resolve, run
 

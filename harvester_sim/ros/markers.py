@@ -19,9 +19,18 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, FLAP_EDGE_COLOUR, MAIN_COLOUR,
-                              REST_COLOUR, Placement,
-                              outline, section_geometry, section_label, voltage_colour)
+from ..model.geometry import (
+    EDGE_COLOUR,
+    FLAP_COLOUR,
+    FLAP_EDGE_COLOUR,
+    MAIN_COLOUR,
+    REST_COLOUR,
+    Placement,
+    outline,
+    section_geometry,
+    section_label,
+    voltage_colour,
+)
 from ..model.parameters import Section
 from .messages import stamp
 

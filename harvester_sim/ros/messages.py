@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from ..model.system import DELTA, DELTA_DOT, FULL_STATE_NAMES, V, XI, XI_DOT
+from ..model.system import DELTA, DELTA_DOT, FULL_STATE_NAMES, XI, XI_DOT, V
 
 JOINTS = ("plunge", "pitch", "flap")
 LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,

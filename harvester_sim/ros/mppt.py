@@ -27,10 +27,10 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Float64
 
-from . import messages
-from ..live.parameters import Spec, refusal
-from .descriptors import declare, integers_as_doubles
 from ..control.perturb_observe import Estimate, Tracker
+from ..live.parameters import Spec, refusal
+from . import messages
+from .descriptors import declare, integers_as_doubles
 from .startup import resolve, run
 
 PARAMETERS = (

@@ -37,17 +37,17 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from .. import __version__
+from ..live.commands import Command
+from ..live.march import LiveMarch
+from ..live.pacing import Pacer, PieceCost
+from ..live.parameters import PARAMETERS, check, defaults, doubles
+from ..live.sampling import Sampler
 from ..logs.cdr import serialize
 from ..logs.writer import McapLogger, type_name
 from ..model.system import INPUT_NAMES
 from . import messages
-from ..live.commands import Command
-from ..live.march import LiveMarch
 from .descriptors import descriptor, integers_as_doubles
 from .markers import SectionMarkers, model_offsets
-from ..live.pacing import Pacer, PieceCost
-from ..live.parameters import PARAMETERS, check, defaults, doubles
-from ..live.sampling import Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
 TICK = 0.005                # wall seconds between ticks

@@ -4,8 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..linear.closed_loop import (BestGain, Build, ClosedLoopFlutter, FlapFeedback, best_gain,
-                                  closed_loop_flutter, gain_bound)
+from ..linear.closed_loop import (
+    BestGain,
+    Build,
+    ClosedLoopFlutter,
+    FlapFeedback,
+    best_gain,
+    closed_loop_flutter,
+    gain_bound,
+)
 from ..march import find_lco
 from ..model.system import FULL_STATE_NAMES, PolynomialSystem
 

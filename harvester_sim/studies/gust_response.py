@@ -31,7 +31,7 @@ import numpy as np
 from ..linear.response import frequency_response, linear_march, output_matrix, stationary_covariance
 from ..march import integrate
 from ..model.parameters import check_real
-from ..model.system import ALPHA, DELTA, GUST, INPUT_NAMES, V, XI, PolynomialSystem
+from ..model.system import ALPHA, DELTA, GUST, INPUT_NAMES, XI, PolynomialSystem, V
 from ..model.turbulence import Dryden
 
 GUSTS = ("step", "sine", "dryden")

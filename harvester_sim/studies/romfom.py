@@ -16,7 +16,8 @@ import numpy as np
 from ..linear import flutter_boundary, follow_branch
 from ..march.measure import relative_errors
 from ..model import Harvester, jacobian, nfom
-from ..model.system import V as V_ROW, XI
+from ..model.system import XI
+from ..model.system import V as V_ROW
 from ..paper_values import load
 from ..reduction import TREATMENTS, nrom, reduced_jacobian, reduction
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..march import initial_state, integrate
 from ..model.parameters import check_real
-from ..model.system import ALPHA, GUST, V, PolynomialSystem
+from ..model.system import ALPHA, GUST, PolynomialSystem, V
 from ..model.turbulence import Dryden
 from .gust_response import MAX_STEPS, batch_mean
 

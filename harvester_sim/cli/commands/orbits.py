@@ -1,8 +1,15 @@
 """branch-lco: the limit-cycle branch by shooting and continuation."""
 from __future__ import annotations
 
-from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
-                      harvester_from, system_from)
+from ..common import (
+    Progress,
+    add_case_arguments,
+    add_json,
+    add_model_arguments,
+    emit,
+    harvester_from,
+    system_from,
+)
 
 PARAMETERS = ("u_star", "r", "chi")
 
