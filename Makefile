@@ -10,7 +10,7 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-.PHONY: run test soak bench bench-smoke paper venv dev clean
+.PHONY: run test soak bench bench-smoke paper docs venv dev clean
 
 venv: $(VENV)/.installed
 dev: $(VENV)/.installed-dev
@@ -41,8 +41,11 @@ bench: dev  ## speed figures beside their baselines (the budgets: bench/node.py,
 bench-smoke: dev  ## every benchmark at tiny sizes: each runs and prints its figures (in make test)
 	$(ROS_ENV) $(BIN)/python bench/run.py --smoke
 
+docs: dev  ## the documentation site into doc/_build/html (warnings are errors)
+	$(BIN)/sphinx-build -W --keep-going -b html doc doc/_build/html
+
 paper: venv  ## every table and figure of the paper into paper-out/
 	$(BIN)/harvester-sim paper --out paper-out
 
 clean:
-	rm -rf $(VENV) build install log paper-out
+	rm -rf $(VENV) build install log paper-out doc/_build doc/generated

@@ -15,12 +15,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harvester_sim.control.flap_law import FlapLaw, march_loop
 from harvester_sim.linear.closed_loop import FlapFeedback, closed_loop_flutter
 from harvester_sim.march import find_lco, initial_state, integrate
 from harvester_sim.model import nfom
-from harvester_sim.control.flap_law import FlapLaw, march_loop
-from ros_harness import (NodeProcess, check_descriptors, latest_status, nodes,  # noqa: F401
-                         probe, values)                              # (fixtures)
+from ros_harness import (  # noqa: F401
+    NodeProcess,
+    check_descriptors,
+    latest_status,
+    nodes,
+    probe,  # (fixtures)
+    values,
+)
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -236,12 +242,13 @@ def delays(states, inputs, u_star, since):
 @pytest.mark.slow
 def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_path):
     """At half real time (a sample is 40 ms of wall time, so the loop's latency stays a
-    fraction of a sample, as the analysis assumes, even when the machine is busy): below the predicted closed-loop boundary the pitch motion
-    decays with the damper; above it, it grows, onto the static deflection the cubic spring
-    holds (the boundary is a divergence); at U* = 7 the damper leaves no power to harvest.
-    Then the same harvester without the damper, as fast as possible: it grows to the
-    open-loop limit cycle below the boundary and harvests the open-loop power at 7. The
-    damped run's log, commands included, is marched again offline to rounding."""
+    fraction of a sample, as the analysis assumes, even when the machine is busy): below the
+    predicted closed-loop boundary the pitch motion decays with the damper; above it, it
+    grows, onto the static deflection the cubic spring holds (the boundary is a divergence);
+    at U* = 7 the damper leaves no power to harvest. Then the same harvester without the
+    damper, as fast as possible: it grows to the open-loop limit cycle below the boundary
+    and harvests the open-loop power at 7. The damped run's log, commands included, is
+    marched again offline to rounding."""
     p = prediction
     states = probe.record(JointState, "/state", depth=10000)
     inputs = probe.record(JointState, "/inputs", depth=10000)

@@ -1,4 +1,4 @@
-"""The drawn section against the kinematics of docs/model.md section 1 (no ROS).
+"""The drawn section against the kinematics of doc/model.md section 1 (no ROS).
 
 The reference positions are written out here from the definitions, independently of the
 module: the elastic axis at x/b = a moves to (a, -xi) (xi positive down), the main part
@@ -15,8 +15,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.model.geometry import (NEGATIVE, NEUTRAL, POSITIVE, half_thickness, outline,
-                                          section_geometry, section_label, voltage_colour)
+from harvester_sim.model.geometry import (
+    NEGATIVE,
+    NEUTRAL,
+    POSITIVE,
+    half_thickness,
+    outline,
+    section_geometry,
+    section_label,
+    voltage_colour,
+)
 from harvester_sim.model.parameters import Section
 
 A, C = -0.5, 0.5

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from _cli import in_process
-
 from harvester_sim.march import find_lco, find_lcos
 from harvester_sim.march.block_march import LCO_KEYS
 from harvester_sim.model import Harvester, nfom
@@ -34,7 +33,7 @@ def test_romfom_column_two(romfom):
         res = results[float(row["u_star"])]
         if "alpha_nfom_deg" in row:
             assert res.status == "converged", row["u_star"]
-            assert res.blocks == 3  # docs/model.md section 7: every speed converges in 3 blocks
+            assert res.blocks == 3  # doc/model.md section 7: every speed converges in 3 blocks
             assert Printed(row["alpha_nfom_deg"]).agrees(res.alpha_deg), (row, res.alpha_deg)
         else:  # 6.20 and 6.30: below the Hopf point the NFOM decays
             assert res.status == "decayed", row["u_star"]

@@ -1,6 +1,8 @@
 """What makes an MCAP file a ROS 2 bag: message definitions, offered-QoS YAML and the
 bag metadata, each written exactly as rosbag2 (Jazzy) writes it, so that ``ros2 bag``,
-Foxglove, PlotJuggler and ``rosbags`` open our logs:
+Foxglove, PlotJuggler and ``rosbags`` open our logs.
+
+The parts:
 
 * the ``ros2msg`` schema of a type is its ``.msg`` text followed, for every dependency
   not seen before (depth first, in sorted order), by a newline, a line of 80 ``=``, a line
@@ -151,8 +153,13 @@ def qos_from_yaml(text: str):
     """An rclpy ``QoSProfile`` from ``offered_qos_profiles`` (first profile; rclpy default
     when empty). Accepts the integer policies of older rosbag2 versions too."""
     from rclpy.duration import Duration
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                           ReliabilityPolicy)
+    from rclpy.qos import (
+        DurabilityPolicy,
+        HistoryPolicy,
+        LivelinessPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
 
     profiles = yaml.safe_load(text) if text else None
     p = profiles[0] if isinstance(profiles, list) and profiles else {}

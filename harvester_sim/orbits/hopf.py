@@ -44,6 +44,7 @@ class HopfPoint:
 
     @property
     def type(self) -> str:
+        """supercritical (first Lyapunov coefficient < 0) or subcritical."""
         return "supercritical" if self.lyapunov < 0.0 else "subcritical"
 
     def amplitude_squared(self, u_star: float) -> float:
@@ -65,6 +66,7 @@ class HopfPoint:
         return x0, 2.0 * np.pi / omega
 
     def as_dict(self) -> dict:
+        """The Hopf point as JSON."""
         return {"u_star": self.u_star, "omega": self.omega, "lyapunov": self.lyapunov,
                 "type": self.type, "c1": [self.c1.real, self.c1.imag],
                 "dlambda_du": [self.dlambda.real, self.dlambda.imag]}
@@ -92,7 +94,7 @@ def _critical(a: np.ndarray, near: complex | None = None):
 def hopf_point(build: Build, u_min: float = 4.0, u_max: float = 10.0,
                step: float = 0.01) -> HopfPoint:
     """Hopf point of the family ``build(U*)``: the linear flutter boundary (lowest crossing
-    of max Re eig A in [u_min, u_max], docs/model.md section 5) with its normal form."""
+    of max Re eig A in [u_min, u_max], doc/model.md section 5) with its normal form."""
     point = flutter_boundary(lambda u: build(u).a, u_min, u_max, step)
     if point is None:
         raise ValueError(f"no Hopf point: A(U*) has no crossing in {u_min:g} <= U* <= {u_max:g}")

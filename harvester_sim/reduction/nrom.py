@@ -10,7 +10,7 @@ velocity treatment). The gust reaches the retained modes through the w7/w8 compo
 of their left eigenvectors. The general matrix-free C_r of :mod:`.frechet` equals this form for a cubic F
 (checked in the tests) and is available from :func:`reduced_cubic`.
 
-Conventions (docs/model.md section 4.1, the paper's defaults): the cubic is taken at U*_ref
+Conventions (doc/model.md section 4.1, the paper's defaults): the cubic is taken at U*_ref
 under Eq. (aexp) and at the marched U* under Eq. (areproj) (``cubic_at=None``), and the
 eigenvalue derivatives use five-point stencils with ``fd_step`` = 0.05.
 """
@@ -21,14 +21,28 @@ from functools import lru_cache, partial
 
 import numpy as np
 
-from ..model import (Aerodynamics, Harvester, PolynomialSystem, Section, check_u_star,
-                     input_matrix, jacobian, nfom)
-from ..model.system import Case
+from ..model import (
+    Aerodynamics,
+    Harvester,
+    PolynomialSystem,
+    Section,
+    check_u_star,
+    input_matrix,
+    jacobian,
+    nfom,
+)
 from ..model.parameters import check_real
+from ..model.system import Case
 from .basis import Basis, modal_basis, parse_basis
 from .frechet import DEFAULT_STEP, SymmetricCubic, cubic_operator
-from .treatments import (DEFAULT_FD_STEP, check_order, check_treatment, eigenvalue_derivatives,
-                         expanded_operator, reprojected_operator)
+from .treatments import (
+    DEFAULT_FD_STEP,
+    check_order,
+    check_treatment,
+    eigenvalue_derivatives,
+    expanded_operator,
+    reprojected_operator,
+)
 
 CUBIC_AT = (None, "u_ref", "u_star")
 
@@ -45,9 +59,11 @@ class Reduction:
 
     @property
     def u_ref(self) -> float:
+        """The construction point U*_ref of the basis."""
         return self.basis.u_ref
 
     def full_jacobian(self, u_star: float) -> np.ndarray:
+        """The full model's Jacobian A(U*)."""
         return jacobian(u_star, self.section, self.aero, self.harvester)
 
     def operator(self, u_star: float, treatment: str) -> np.ndarray:
@@ -105,19 +121,40 @@ def nrom(u_star: float, harvester: Harvester = Harvester(), *, basis="critical,s
 
     Parameters
     ----------
-    u_star : marched reduced velocity.
-    harvester : the case; the basis is built from A(U*_ref) of this same system.
-    basis : mode sets by mechanism, ``"critical,second"`` (the paper's four states) or
-        any comma list of critical, second, flap, electrical, full.
-    u_ref : construction point U*_ref.
-    treatment : ``"reproject"`` (Eq. (areproj)) or ``"expand"`` (Eq. (aexp)).
-    order : expansion order K of Eq. (aexp).
-    fd_step : step h of the five-point eigenvalue-derivative stencils.
-    cubic_at : U* of the cubic operator: ``"u_ref"``, ``"u_star"``, or None for the
-        paper's convention (U*_ref under expand, U* under reproject).
+    u_star : float
+        The marched reduced velocity.
+    harvester : Harvester
+        The case; the basis is built from A(U*_ref) of this same system.
+    basis : str
+        Mode sets by mechanism, ``"critical,second"`` (the paper's four states) or any
+        comma list of critical, second, flap, electrical, full.
+    u_ref : float
+        Construction point U*_ref.
+    treatment : {"reproject", "expand"}
+        Eq. (areproj) or Eq. (aexp).
+    order : int
+        Expansion order K of Eq. (aexp).
+    fd_step : float
+        Step h of the five-point eigenvalue-derivative stencils.
+    cubic_at : {"u_ref", "u_star"} or None
+        U* of the cubic operator; None for the paper's convention (U*_ref under expand,
+        U* under reproject).
+    section, aero : Section, Aerodynamics
+        As for :func:`~harvester_sim.model.nfom.nfom`.
 
-    Returns a system with ``basis`` = V (N, q), ``projector`` = W^T (q, N) and input
-    matrix ``b`` = W^T B(U*) (q, 2).
+    Returns
+    -------
+    PolynomialSystem
+        The reduced system, with ``basis`` = V (N, q), ``projector`` = W^T (q, N) and
+        input matrix ``b`` = W^T B(U*) (q, 2).
+
+    Examples
+    --------
+    >>> from harvester_sim.model import Harvester
+    >>> from harvester_sim.reduction import nrom
+    >>> rom = nrom(7.5, Harvester("plunge", 0.2, 1.0))
+    >>> rom.n, rom.basis.shape, rom.case.treatment
+    (4, (15, 4), 'reproject')
     """
     u = check_u_star(u_star)
     treatment = check_treatment(treatment)

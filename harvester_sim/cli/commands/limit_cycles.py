@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import re
 
-from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
-                      harvester_from, system_from)
+from ..common import (
+    Progress,
+    add_case_arguments,
+    add_json,
+    add_model_arguments,
+    emit,
+    harvester_from,
+    system_from,
+)
 from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
 
@@ -115,7 +122,7 @@ def run_lco(args) -> int:
                     f"{k} {fmt(v, '+.2f')}" for k, v in c["errors"].items()))
             if (c.get("substeps") or 1) > 1:
                 lines.append(f"       marched with up to {c['substeps']} Heun sub-steps per --dt "
-                             "(the step rule: README, 'The march and its step')")
+                             "(the step rule: doc/march.md)")
             for model, case in (("", c), ("NFOM: ", c.get("nfom") or {})):
                 if case.get("warning"):
                     lines.append(f"       warning: {model}{case['warning']}")

@@ -42,6 +42,7 @@ def _row(c: Cell) -> list[str]:
 
 
 def table_markdown(table: Table) -> str:
+    """The cells of ``table`` as a Markdown table, its notes beneath."""
     lines = [f"| {' | '.join(COLUMNS)} |", "|" + "---|" * len(COLUMNS)]
     for c in table.cells:
         lines.append("| " + " | ".join(s.replace("|", "/") for s in _row(c)) + " |")
@@ -50,6 +51,7 @@ def table_markdown(table: Table) -> str:
 
 
 def write_table(table: Table, out: Path) -> tuple[Path, Path]:
+    """Write ``table`` as Markdown and CSV into ``out``; (md path, csv path)."""
     stem = out / _file_stem(table.label)
     md, cs = stem.with_suffix(".md"), stem.with_suffix(".csv")
     md.write_text(f"# {table.label}: {table.title}\n\n{table_markdown(table)}", encoding="utf-8")
@@ -98,7 +100,7 @@ def write_report(run, out) -> Path:
              "identity any correct implementation meets) and repeats (a quantity already "
              "counted, quoted again) are shown for reading, with the reason, but not counted.\n",
              "tab:coupling depends on an eigenvector normalisation that the paper does not state "
-             "(docs/model.md): its cells are reported but marked *normalisation-dependent* "
+             "(doc/model.md): its cells are reported but marked *normalisation-dependent* "
              "and counted separately, not as mismatches of the formulation.\n",
              f"Wall time of this run: {run.wall_s:.1f} s"
              + (" (quick set; the full run is `harvester-sim paper --out DIR`)." if run.quick else ".")
