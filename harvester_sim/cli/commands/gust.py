@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..common import (add_case_arguments, add_json, add_model_arguments, emit, harvester_from,
                       system_from)
+from ..si import add_wing_argument, headline, with_wing
 
 HISTORY_KEYS = ("tau", "w_g", "xi", "alpha_deg", "delta_deg", "v", "power")
 
@@ -37,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--dt", type=float, default=0.05, help="output (and Heun) step in tau")
     p.add_argument("--out", default=None, metavar="CSV", help="write the history as CSV")
     p.add_argument("--plot", default=None, metavar="PNG", help="plot the history")
+    add_wing_argument(p)
     add_json(p)
     p.set_defaults(func=run_gust_response)
 
@@ -66,7 +68,41 @@ def run_gust_response(args) -> int:
         save(fig_gust_response(result, title), args.plot)
     payload = {key: value for key, value in result.items() if key != "history"}
     payload["case"] = system.case.as_dict()
+    if args.wing:
+        payload = with_wing(args, payload)
+        return emit(args, payload, lambda: "\n".join([_gust_text(title, result),
+                                                       _gust_si_text(args, payload)]))
     return emit(args, payload, lambda: _gust_text(title, result))
+
+
+def _gust_si_text(args, payload: dict) -> str:
+    """The SI lines of a gust response (--wing): the flow, the gust and each summary in
+    m, V, mW, mJ."""
+    s, lines = payload["summary"], [headline(args.wing)]
+    gust = payload["gust"]
+    lines.append(f"in SI: U = {payload['flow_speed_m_s']:.3f} m/s, load R = "
+                 f"{payload['load_resistance_ohm'] * 1e-3:.4g} kohm"
+                 + (f", gust {gust['amplitude_m_s']:.4g} m/s" if "amplitude_m_s" in gust else ""))
+    hist = s["history"]
+    if gust["kind"] == "step":
+        peak = hist["peak"]
+        lines.append(f"peak plunge {peak['plunge_m'] * 1e3:.4g} mm, peak voltage "
+                     f"{peak.get('voltage_v', 0.0):.4g} V, peak power {peak.get('power_w', 0.0) * 1e3:.4g} mW"
+                     + (f", energy {hist['energy_j'] * 1e3:.4g} mJ" if "energy_j" in hist else ""))
+    elif gust["kind"] == "sine":
+        lin = s["linear"]
+        lines.append(f"plunge amplitude {lin['plunge_m']['amplitude'] * 1e3:.4g} mm"
+                     + (f", voltage amplitude {lin['voltage_v']['amplitude']:.4g} V"
+                        if "voltage_v" in lin else "")
+                     + (f", mean power {lin['mean_power_w'] * 1e3:.4g} mW" if "mean_power_w" in lin
+                        else ""))
+    else:
+        lin = s["linear"]
+        lines.append(f"plunge std {lin['plunge_m']['std'] * 1e3:.4g} mm"
+                     + (f", voltage std {lin['voltage_v']['std']:.4g} V" if "voltage_v" in lin else "")
+                     + (f", mean power {lin['mean_power_w'] * 1e3:.4g} mW" if "mean_power_w" in lin
+                        else ""))
+    return "\n".join(lines)
 
 
 def _write_csv(path, history: dict) -> None:

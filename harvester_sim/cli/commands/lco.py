@@ -13,6 +13,7 @@ import re
 
 from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
                       harvester_from, system_from)
+from ..si import add_wing_argument, headline, with_wing
 from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
 
@@ -43,8 +44,15 @@ def register(sub) -> None:
     p.add_argument("--method", choices=("march", "shooting"), default="march")
     add_march_arguments(p)
     add_turbulent_lco_arguments(p)  # --gust dryden: the cycle in turbulence (commands/gust.py)
+    add_wing_argument(p)
     add_json(p)
     p.set_defaults(func=run_lco)
+
+
+def scaled(case: dict, key: str, factor: float):
+    """``case[key] * factor``, None where the key is missing (no converged cycle)."""
+    value = case.get(key)
+    return None if value is None else value * factor
 
 
 def _missing(what: str, exc: ImportError) -> ValueError:
@@ -91,6 +99,8 @@ def run_lco(args) -> int:
         for case, ref in zip(cases, _solve(args, _systems(args, "nfom"))):
             case["errors"] = relative_errors(case, ref)
             case["nfom"] = ref
+    if args.wing:
+        cases = [with_wing(args, case) for case in cases]
     payload = cases[0] if len(cases) == 1 else {"cases": cases}
 
     def fmt(value, spec):
@@ -119,5 +129,14 @@ def run_lco(args) -> int:
             for model, case in (("", c), ("NFOM: ", c.get("nfom") or {})):
                 if case.get("warning"):
                     lines.append(f"       warning: {model}{case['warning']}")
+        if args.wing:
+            lines += [headline(args.wing),
+                      f"{'U m/s':>8} {'plunge mm':>9} {'alpha deg':>9} {'V':>9} {'<P> mW':>10} "
+                      f"{'f Hz':>7} {'R kohm':>9}"]
+            lines += [f"{c['flow_speed_m_s']:8.3f} {fmt(scaled(c, 'plunge_m', 1e3), '9.3f')} "
+                      f"{fmt(c['alpha_deg'], '9.4f')} {fmt(c.get('voltage_v'), '9.4g')} "
+                      f"{fmt(scaled(c, 'mean_power_w', 1e3), '10.4g')} "
+                      f"{fmt(c.get('frequency_hz'), '7.4f')} "
+                      f"{fmt(scaled(c, 'load_resistance_ohm', 1e-3), '9.4g')}" for c in cases]
         return "\n".join(lines)
     return emit(args, payload, text)

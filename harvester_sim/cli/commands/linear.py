@@ -3,6 +3,7 @@ the linear analyses."""
 from __future__ import annotations
 
 from ..common import add_case_arguments, add_json, add_u_range_arguments, emit, harvester_from
+from ..si import add_wing_argument, headline, si_text, with_wing
 from .closed_loop import add_flap_feedback_arguments, closed_loop_payload, feedback_from
 
 BRANCH_DEFAULT = [6.0, 6.2, 6.4, 6.6, 6.8, 7.0, 7.25, 7.5, 7.75, 8.0, 8.25, 8.5]
@@ -18,6 +19,7 @@ def register(sub) -> None:
     add_case_arguments(p, u_default=None)
     add_u_range_arguments(p, u_max=10.0)
     add_flap_feedback_arguments(p)
+    add_wing_argument(p)
     add_json(p)
     p.set_defaults(func=run_flutter)
 
@@ -63,6 +65,12 @@ def run_flutter(args) -> int:
     if law is not None:
         payload["closed_loop"], closed = closed_loop_payload(args, law)
         text = f"open loop:   {text}\nclosed loop: {closed}"
+    if args.wing:
+        payload = with_wing(args, payload)
+        text = "\n".join([text, headline(args.wing), "in SI: " + si_text(payload, (
+            ("flutter_speed_m_s", "U_F =", 1.0, "m/s", ".3f"),
+            ("flutter_frequency_hz", "flutter frequency", 1.0, "Hz", ".4f"),
+            ("load_resistance_ohm", "load R =", 1e-3, "kohm", ".4g")))])
     return emit(args, payload, text)
 
 

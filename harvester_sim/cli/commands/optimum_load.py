@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ..common import add_json, emit
+from ..si import add_wing_argument, headline, si_text, with_wing
 
 
 def register(sub) -> None:
@@ -22,6 +23,7 @@ def register(sub) -> None:
     p.add_argument("--span", type=float, default=2.0,
                    help="the curve covers r* / SPAN to r* x SPAN")
     p.add_argument("--points", type=int, default=17, help="points of the curve")
+    add_wing_argument(p)
     add_json(p)
     p.set_defaults(func=run_optimum_load)
 
@@ -31,10 +33,15 @@ def run_optimum_load(args) -> int:
     cases = [optimum_load(u, args.mounting, args.chi, bounds=tuple(args.bounds),
                           r_start=args.r_start, tolerance=args.tolerance, span=args.span,
                           points=args.points) for u in args.u_star]
+    if args.wing:
+        cases = [with_wing(args, case) for case in cases]
     payload = cases[0] if len(cases) == 1 else {"cases": cases}
 
     def fmt(r):
         return "beyond the curve" if r is None else f"{r:.4f}"
+
+    def fmt_si(ohm):
+        return "beyond the curve" if ohm is None else f"{ohm * 1e-3:.4g}"
 
     def text():
         lines = []
@@ -54,6 +61,16 @@ def run_optimum_load(args) -> int:
                 f"{fmt(band['r_high'])}]",
                 *([] if c["unimodal"] else ["  WARNING: the curve has more than one maximum; "
                                             "r* is the one found from --r-start"]),
+                *([] if not args.wing else [
+                    "  " + headline(args.wing),
+                    "  in SI: " + si_text(c, (
+                        ("flow_speed_m_s", "U =", 1.0, "m/s", ".3f"),
+                        ("load_resistance_ohm", "R* =", 1e-3, "kohm", ".4g"),
+                        ("mean_power_w", "<P> =", 1e3, "mW", ".4g"),
+                        ("voltage_v", "V amplitude", 1.0, "V", ".4g"),
+                        ("frequency_hz", "f", 1.0, "Hz", ".4f"))) + (
+                        f", band [{fmt_si(band.get('r_low_ohm'))}, "
+                        f"{fmt_si(band.get('r_high_ohm'))}] kohm")]),
                 f"  {'r':>10} {'<p>':>12} {'<p> ref':>12} {'P/P* - 1':>10}"]
             lines += [f"  {row['r']:10.4f} {row['mean_power']:12.5e} {row['mean_power_ref']:12.5e} "
                       f"{100 * row['relative']:+9.3f}%" for row in c["curve"]]

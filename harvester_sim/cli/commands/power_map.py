@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ..common import Progress, add_json, emit
+from ..si import add_wing_argument, headline, si_text, with_wing
 from .lco import add_march_arguments, march_options
 
 
@@ -21,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--dask", metavar="ADDRESS",
                    help="run the cells on an existing Dask cluster, e.g. tcp://host:8786")
     add_march_arguments(p)
+    add_wing_argument(p)
     add_json(p)
     p.set_defaults(func=run_power_map)
 
@@ -43,6 +45,8 @@ def run_power_map(args) -> int:
                          for row in result["cells"]],
                "optimum": result["optimum"], "counts": result["counts"],
                "u_star": result["u_star"], "mounting": result["mounting"]}
+    if args.wing:
+        payload = with_wing(args, payload)
 
     def text():
         grid = power_grid(result)
@@ -58,5 +62,11 @@ def run_power_map(args) -> int:
         lines.append("optimum: none (no converged cell)" if best is None else
                      f"optimum: {best['mean_power_ref']:.4e} at chi = {best['chi']:g}, "
                      f"r = {best['r']:.4g}")
+        if args.wing:
+            lines.append(headline(args.wing))
+            lines.append(f"at U = {payload['flow_speed_m_s']:.3f} m/s" + (
+                "" if best is None else ", optimum: " + si_text(payload["optimum"], (
+                    ("mean_power_w", "<P> =", 1e3, "mW", ".4g"),
+                    ("load_resistance_ohm", "into R =", 1e-3, "kohm", ".4g")))))
         return "\n".join(lines)
     return emit(args, payload, text)
