@@ -209,7 +209,8 @@ def test_descriptors_make_describe_useful(node):
                 spec.low, spec.high)
         if spec.choices:
             assert all(c in d.additional_constraints for c in spec.choices)
-    assert {name for name in ("model", "log_path", "start_paused", "marker_rate", "frame_id")} == {
+    assert {name for name in ("model", "log_path", "start_paused", "marker_rate", "frame_id",
+                              "semichord", "air_density", "capacitance", "span")} == {
         s.name for s in PARAMETERS if s.read_only}
 
 

@@ -101,6 +101,14 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("dt", 0.05, "Heun step in tau = U t / b (the paper's 0.05)", 1e-3, 0.5),
     Spec("omega_alpha", DEFAULT_OMEGA_ALPHA, "pitch natural frequency omega_alpha [rad/s]: "
          "tau = U* omega_alpha t maps the model to wall-clock seconds", 0.01, 1e4),
+    Spec("semichord", 0.1, "semichord b [m] of the physical wing (docs/model.md section 8): "
+         "lengths are per unit b", 1e-3, 10.0, read_only=True),
+    Spec("air_density", 1.225, "air density rho [kg/m^3]: the mass per unit span is "
+         "m = mu pi rho b^2", 1e-2, 2e3, read_only=True),
+    Spec("capacitance", 1e-7, "transducer capacitance C_p [F] of the whole wing: the load is "
+         "R = r/(omega_alpha C_p)", 1e-12, 1e-3, read_only=True),
+    Spec("span", 1.0, "span s [m] of the physical wing (1: per metre of span); C_p and R are "
+         "those of the whole span", 1e-3, 100.0, read_only=True),
     Spec("real_time_factor", 1.0, "simulated seconds per wall second (1 = real time); "
          "0 = as fast as possible", 0.0, 1000.0),
     Spec("sample_rate", 50.0, "publications per simulated second [Hz] of voltage, power, "
@@ -135,6 +143,20 @@ PARAMETERS: tuple[Spec, ...] = (
          read_only=True),
 )
 BY_NAME = {spec.name: spec for spec in PARAMETERS}
+WING_PARAMETERS = ("semichord", "air_density", "capacitance", "span", "omega_alpha")
+"""The physical wing (harvester_sim.model.wing.Wing) among the parameters."""
+SI_PARAMETERS: tuple[Spec, ...] = (
+    Spec("units", "paper", "units of voltage, power and joint_states: paper (the paper's "
+         "dimensionless v, chi v^2/r, xi and tau-rates) or si (V, W, m and rad, per second); "
+         "the parameters of the chosen units are set, the others follow (ros/units.py)",
+         choices=("paper", "si"), read_only=True),
+    Spec("flow_speed", 7.0, "flow speed U = U* b omega_alpha [m/s]; the range that applies is "
+         "U* in [1, 20] with this wing", 0.0, 1e6),
+    Spec("load_resistance", 1e6, "load resistance R = r/(omega_alpha C_p) [ohm]; the range "
+         "that applies is r in [1e-3, 1e3] with this wing", 0.0, 1e15),
+)
+"""The node in SI (issue 25): validated here, declared once the node publishes in SI."""
+SI_BY_NAME = {spec.name: spec for spec in SI_PARAMETERS}
 GUST_KEYS = ("gust_model", "gust_intensity", "gust_length_scale", "gust_seed")
 """The parameters of the turbulence the node generates."""
 MODEL_KEYS = ("model", "u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref", "dt",
