@@ -217,6 +217,7 @@ def test_worked_example_power_is_in_milliwatts():
     assert to_si(wing, "power", 4.4974e-4) == pytest.approx(5.41e-3, rel=1e-3)
     assert to_si(wing, "voltage", 0.06696) == pytest.approx(65.7, rel=1e-3)
     assert round(wing.mass * wing.span, 2) == 1.92
+    assert round(wing.stiffness(), 1) == 48.1 and round(float(wing.coupling()) * 1e3, 2) == 0.98
 
 
 @pytest.mark.parametrize("change, word", [
