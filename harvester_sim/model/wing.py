@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .parameters import MOUNTINGS, Harvester, Section, check_real
-from .system import ALPHA, ALPHA_DOT, DELTA, DELTA_DOT, V, XI, XI_DOT
+from .system import ALPHA, ALPHA_DOT, DELTA, DELTA_DOT, XI, XI_DOT, V
 
 WING_KEYS = ("semichord", "air_density", "capacitance", "span", "omega_alpha")
 """The physical constants of a wing, by their node-parameter names."""

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from ..model.wing import Wing, sample_scales
 from ..model.parameters import Harvester
+from ..model.wing import Wing, sample_scales
 from .parameters import BY_NAME, SI_BY_NAME, WING_PARAMETERS
 
 PAIRS = (("u_star", "flow_speed", "flow_speed"), ("r", "load_resistance", "load_resistance"))
