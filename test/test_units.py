@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from harvester_sim.model.wing import sample_scales
 from harvester_sim.ros.parameters import BY_NAME, SI_BY_NAME, defaults
-from harvester_sim.ros.units import changes, scales, startup, wing_of
+from harvester_sim.ros.units import changes, ranges, scales, startup, wing_of
 
 # the worked example of config/wind_tunnel_wing.yaml: b omega_alpha = 2.5 m/s,
 # 1/(omega_alpha C_p) = 400 kohm
@@ -91,3 +91,14 @@ def test_the_si_table_entries():
     for name in ("semichord", "air_density", "capacitance", "span"):
         spec = BY_NAME[name]
         assert spec.read_only and spec.check(spec.default) is None and spec.check(0.0)
+
+
+def test_ranges_in_si_are_the_models_through_the_wing():
+    r = ranges(values())
+    assert r["flow_speed"] == (pytest.approx(2.5), pytest.approx(50.0))          # U* in [1, 20]
+    assert r["load_resistance"] == (pytest.approx(400.0), pytest.approx(4e8))    # r in [1e-3, 1e3]
+    v = startup(values(units="si"), set())
+    for name, (low, high) in r.items():
+        assert changes(v, {name: low * 1.0001}) and changes(v, {name: high * 0.9999})
+        with pytest.raises(ValueError, match="must lie in"):
+            changes(v, {name: high * 1.01})

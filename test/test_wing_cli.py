@@ -97,3 +97,15 @@ def test_bad_wing_files_are_refused_in_one_line(tmp_path, text, word):
     assert result.returncode == 2
     assert word in result.stderr and result.stderr.count("\n") == 1, result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_lco_in_turbulence_carries_si_keys(capsys):
+    out = run_json(capsys, "lco", "--gust", "dryden", "--duration", "500", "--settle", "200",
+                   "--wing", WING)
+    wing = worked_example()
+    for regime in ("turbulent", "calm"):
+        assert out[regime]["mean_power_w"] == pytest.approx(
+            float(to_si(wing, "power", out[regime]["mean_power"])), rel=1e-12)
+        assert out[regime]["voltage_rms_v"] == pytest.approx(
+            float(to_si(wing, "voltage", out[regime]["v_rms"])), rel=1e-12)
+    assert out["flow_speed_m_s"] == pytest.approx(17.5, rel=1e-15)

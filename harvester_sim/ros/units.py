@@ -79,6 +79,17 @@ def changes(values: dict, requested: dict) -> dict:
     return out
 
 
+def ranges(values: dict) -> dict:
+    """{SI parameter: (low, high)}: the model's range of its paper parameter through the
+    wing of ``values`` (for the descriptors of ``flow_speed`` and ``load_resistance``)."""
+    wing = wing_of(values)
+    out = {}
+    for paper, si, quantity in PAIRS:
+        scale = float(wing.scale(quantity))
+        out[si] = (BY_NAME[paper].low * scale, BY_NAME[paper].high * scale)
+    return out
+
+
 def _check_follower(paper: str, paper_value: float, si: str, si_value: float) -> None:
     reason = BY_NAME[paper].check(paper_value)
     if reason:

@@ -169,8 +169,21 @@ def run_turbulent_lco(args) -> int:
             save(fig_turbulent_lco(result, title), path)
         cases.append((title, result))
     payloads = [{k: v for k, v in r.items() if k != "history"} for _, r in cases]
+    if args.wing:
+        payloads = [with_wing(args, p) for p in payloads]
     payload = payloads[0] if len(payloads) == 1 else {"cases": payloads}
-    return emit(args, payload, lambda: "\n\n".join(_turbulence_text(t, r) for t, r in cases))
+
+    def text():
+        blocks = [_turbulence_text(t, r) for t, r in cases]
+        if args.wing:
+            blocks = [f"{block}\n{headline(args.wing)}\nin SI: U = {p['flow_speed_m_s']:.3f} m/s, "
+                      f"load R = {p['load_resistance_ohm'] * 1e-3:.4g} kohm, mean power "
+                      f"{p['turbulent']['mean_power_w'] * 1e3:.4g} mW turbulent, "
+                      f"{p['calm']['mean_power_w'] * 1e3:.4g} mW calm, voltage rms "
+                      f"{p['turbulent']['voltage_rms_v']:.4g} V turbulent"
+                      for block, p in zip(blocks, payloads)]
+        return "\n\n".join(blocks)
+    return emit(args, payload, text)
 
 
 def _numbered(path: str, u: float) -> str:
