@@ -109,3 +109,15 @@ def test_lco_in_turbulence_carries_si_keys(capsys):
         assert out[regime]["voltage_rms_v"] == pytest.approx(
             float(to_si(wing, "voltage", out[regime]["v_rms"])), rel=1e-12)
     assert out["flow_speed_m_s"] == pytest.approx(17.5, rel=1e-15)
+
+
+def test_the_case_is_the_command_lines_and_a_differing_file_case_is_noted(capsys):
+    code, out, err = in_process(capsys, "flutter", "--mounting", "pitch", "--chi", "0.5",
+                                "--r", "14.7", "--wing", WING, "--json")
+    si = json.loads(out)
+    # tab:flutter text: pitch, chi = 0.5, r = 14.7 gives U*_F = 8.0058 (MODEL.md 8.005752)
+    assert code == 0 and si["flutter_speed_m_s"] == pytest.approx(8.005752 * 2.5, rel=1e-6)
+    assert si["load_resistance_ohm"] == pytest.approx(14.7 * 4e5, rel=1e-12)
+    assert err.count("\n") == 1 and "mounting 'plunge' in the file, 'pitch' here" in err
+    code, out, _ = in_process(capsys, "flutter", "--mounting", "none", "--wing", WING, "--json")
+    assert code == 0 and "load_resistance_ohm" not in json.loads(out)

@@ -183,7 +183,8 @@ def with_wing(args, payload: dict) -> dict:
         print(note, file=sys.stderr)
     out = add_si(args.wing["wing"], payload, {k: v for k, v in given.items() if k != "r"})
     for key, (name, quantity, _) in KEYS.items():     # the case's own, where single
-        if key in ("u_star", "r") and key in given and name not in out:
+        if key in ("u_star", "r") and key in given and name not in out \
+                and not (key == "r" and given.get("mounting") == "none"):  # no transducer
             out[name] = float(to_si(args.wing["wing"], quantity, given[key]))
     out["wing"] = wing_payload(args.wing["wing"], args.wing["file"])
     return out
