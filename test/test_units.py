@@ -1,4 +1,4 @@
-"""The node's ``units`` rule (harvester_sim.ros.units, ROS-free): one source of truth
+"""The node's ``units`` rule (harvester_sim.live.units, ROS-free): one source of truth
 between u_star / flow_speed and r / load_resistance, and the per-sample SI factors."""
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from harvester_sim.model.wing import sample_scales
-from harvester_sim.ros.parameters import BY_NAME, SI_BY_NAME, defaults
-from harvester_sim.ros.units import changes, ranges, scales, startup, wing_of
+from harvester_sim.live.parameters import BY_NAME, SI_BY_NAME, defaults
+from harvester_sim.live.units import changes, ranges, scales, startup, wing_of
 
 # the worked example of config/wind_tunnel_wing.yaml: b omega_alpha = 2.5 m/s,
 # 1/(omega_alpha C_p) = 400 kohm

@@ -14,7 +14,7 @@ import math
 import sys
 
 from ..model.wing import WING_KEYS, Wing, to_si, wing_from_parameters
-from ..ros.parameters import BY_NAME
+from ..live.parameters import BY_NAME
 
 # dimensionless key -> (SI key, quantity of harvester_sim.model.wing, extra factor)
 KEYS = {

@@ -6,7 +6,7 @@ from ..si import add_wing_argument, headline, si_text, with_wing
 
 
 def register(sub) -> None:
-    from ...ros.parameters import BY_NAME
+    from ...live.parameters import BY_NAME
     r_range = BY_NAME["r"]
     p = sub.add_parser("optimum-load", help="optimum load r* of the settled LCO power and "
                        "the power curve around it (how flat the optimum is)")

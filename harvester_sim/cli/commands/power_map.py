@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from ..common import Progress, add_json, emit
 from ..si import add_wing_argument, headline, si_text, with_wing
-from .lco import add_march_arguments, march_options
+from .limit_cycles import add_march_arguments, march_options
 
 
 def register(sub) -> None:
