@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.model.wing import sample_scales
 from harvester_sim.live.parameters import BY_NAME, SI_BY_NAME, defaults
 from harvester_sim.live.units import changes, ranges, scales, startup, wing_of
+from harvester_sim.model.wing import sample_scales
 
 # the worked example of config/wind_tunnel_wing.yaml: b omega_alpha = 2.5 m/s,
 # 1/(omega_alpha C_p) = 400 kohm

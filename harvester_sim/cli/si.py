@@ -13,8 +13,8 @@ import argparse
 import math
 import sys
 
-from ..model.wing import WING_KEYS, Wing, to_si, wing_from_parameters
 from ..live.parameters import BY_NAME
+from ..model.wing import WING_KEYS, Wing, to_si, wing_from_parameters
 
 # dimensionless key -> (SI key, quantity of harvester_sim.model.wing, extra factor)
 KEYS = {
