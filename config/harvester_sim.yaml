@@ -15,7 +15,7 @@
     u_ref: 7.0                  # NROM construction point
     dt: 0.05                    # Heun step in tau
     omega_alpha: 10.0           # pitch natural frequency [rad/s]: tau = U* omega_alpha t
-    semichord: 0.1              # b [m] of the physical wing (read-only; docs/model.md section 8)
+    semichord: 0.1              # b [m] of the physical wing (read-only; doc/model.md section 8)
     air_density: 1.225          # rho [kg/m^3] (read-only)
     capacitance: 1.0e-7         # C_p [F] of the whole span (read-only)
     span: 1.0                   # s [m]: 1 = per metre of span (read-only)

@@ -1,9 +1,9 @@
 # A wind-tunnel harvester in SI units: the paper's section (mu = 100, omega = 0.2, ...,
-# docs/model.md section 1) built as a physical wing, with the paper's accuracy case
+# doc/model.md section 1) built as a physical wing, with the paper's accuracy case
 # (plunge mounting, chi = 0.2, r = 1) as its transducer. A params file of the `sim` node
 # (`ros2 run harvester_sim sim --ros-args --params-file config/wind_tunnel_wing.yaml`) and
 # the --wing FILE of the offline tools (`harvester-sim flutter --wing ...`). The
-# relations are docs/model.md section 8. Write doubles with a decimal point (1.0e-7, not
+# relations are doc/model.md section 8. Write doubles with a decimal point (1.0e-7, not
 # 1e-7): the parameters are typed, and YAML reads 1e-7 as a string.
 #
 # What it gives (test/test_wing.py checks these against the package's own analyses):

@@ -1,4 +1,4 @@
-"""The physical wing (harvester_sim.model.wing, docs/model.md section 8): the powers of
+"""The physical wing (harvester_sim.model.wing, doc/model.md section 8): the powers of
 b, rho, C_p, omega_alpha and the span in U, R, V and P, round trips, and checks against
 sources the conversions do not use (the dimensional circuit solved analytically, the
 paper's common-reference factor, tab:flutter)."""
@@ -44,7 +44,7 @@ wings = st.builds(
                         r=positive(1e-3, 1e3)))
 
 # Exponents of (semichord, air_density, capacitance, omega_alpha, span) in U, R, V, P with
-# the dimensionless case held (docs/model.md section 8.4).
+# the dimensionless case held (doc/model.md section 8.4).
 POWERS = {"flow_speed": (1, 0, 0, 1, 0), "load_resistance": (0, 0, -1, -1, 0),
           "voltage": (2, 0.5, -0.5, 1, 0.5), "power": (4, 1, 0, 3, 1)}
 CONSTANTS = ("semichord", "air_density", "capacitance", "omega_alpha", "span")
@@ -197,7 +197,7 @@ def worked_example() -> Wing:
 
 
 def test_worked_example_flutters_at_the_papers_tab_flutter_speed():
-    """tab:flutter (plunge, chi = 0.2, r = 1): U*_F = 6.3069 (docs/model.md; MODEL.md
+    """tab:flutter (plunge, chi = 0.2, r = 1): U*_F = 6.3069 (doc/model.md; MODEL.md
     6.306942), so the file's wing flutters at 6.306942 b omega_alpha = 15.77 m/s, the
     figure its comments give; the package's flutter analysis agrees."""
     from harvester_sim.linear import nfom_flutter
@@ -210,7 +210,7 @@ def test_worked_example_flutters_at_the_papers_tab_flutter_speed():
 
 
 def test_worked_example_power_is_in_milliwatts():
-    """The paper-formulation LCO at U* = 7 (docs/model.md section 7: <p> = 4.4974e-4,
+    """The paper-formulation LCO at U* = 7 (doc/model.md section 7: <p> = 4.4974e-4,
     v = 0.06696) in the file's wing: 5.41 mW into 400 kohm, 65.7 V amplitude."""
     wing = worked_example()
     assert to_si(wing, "load_resistance", wing.harvester.r) == pytest.approx(4e5, rel=1e-12)

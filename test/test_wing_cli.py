@@ -27,7 +27,7 @@ def test_flutter_in_m_s_is_tab_flutter_times_b_omega_alpha(capsys):
     plain = run_json(capsys, "flutter")
     si = run_json(capsys, "flutter", "--wing", WING)
     assert {k: si[k] for k in plain} == plain                  # every existing key, unchanged
-    # tab:flutter, plunge, chi = 0.2, r = 1: U*_F = 6.306942 (docs/model.md, MODEL.md 5.3)
+    # tab:flutter, plunge, chi = 0.2, r = 1: U*_F = 6.306942 (doc/model.md, MODEL.md 5.3)
     assert si["flutter_speed_m_s"] == pytest.approx(6.306942 * 0.1 * 25.0, rel=1e-6)
     assert si["flutter_frequency_hz"] == pytest.approx(
         si["omega_flutter"] * si["u_star_flutter"] * 25.0 / (2 * math.pi), rel=1e-12)

@@ -102,7 +102,7 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("dt", 0.05, "Heun step in tau = U t / b (the paper's 0.05)", 1e-3, 0.5),
     Spec("omega_alpha", DEFAULT_OMEGA_ALPHA, "pitch natural frequency omega_alpha [rad/s]: "
          "tau = U* omega_alpha t maps the model to wall-clock seconds", 0.01, 1e4),
-    Spec("semichord", 0.1, "semichord b [m] of the physical wing (docs/model.md section 8): "
+    Spec("semichord", 0.1, "semichord b [m] of the physical wing (doc/model.md section 8): "
          "lengths are per unit b", 1e-3, 10.0, read_only=True),
     Spec("air_density", 1.225, "air density rho [kg/m^3]: the mass per unit span is "
          "m = mu pi rho b^2", 1e-2, 2e3, read_only=True),

@@ -1,6 +1,6 @@
 """SI keys beside the dimensionless keys of a result (``u_star`` -> ``flow_speed_m_s``,
 ``mean_power`` -> ``mean_power_w``, ...), the contract of ``--wing`` on the offline tools and
-of a result in SI units anywhere (docs/model.md section 8). numpy only.
+of a result in SI units anywhere (doc/model.md section 8). numpy only.
 """
 from __future__ import annotations
 

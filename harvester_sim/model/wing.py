@@ -1,6 +1,6 @@
 """The physical wing: the paper's dimensionless case in SI units (REP 103).
 
-Four physical quantities besides the dimensionless set fix the harvester (docs/model.md
+Four physical quantities besides the dimensionless set fix the harvester (doc/model.md
 section 8): the semichord b [m], the air density rho [kg/m^3], the transducer
 capacitance C_p [F] and the pitch natural frequency omega_alpha [rad/s]; a span s [m]
 sizes the wing. Every conversion is a product, ``SI = scale * dimensionless``, so
@@ -96,7 +96,7 @@ class Wing:
         """The factor of ``SI = scale * dimensionless`` for ``quantity`` (a key of
         :data:`UNITS`) in the case ``u_star``, ``chi``, ``mounting`` (``chi`` and
         ``mounting`` default to the wing's harvester; ``u_star`` is needed by rates,
-        times, frequencies, energies and gusts). docs/model.md section 8."""
+        times, frequencies, energies and gusts). doc/model.md section 8."""
         if quantity not in UNITS:
             raise ValueError(f"unknown quantity {quantity!r}: one of {', '.join(UNITS)}")
         b, w_a = self.semichord, self.omega_alpha
