@@ -15,8 +15,14 @@ from hypothesis import strategies as st
 
 from harvester_sim.model import Harvester, Section, power_reference_factor
 from harvester_sim.model.system import V
-from harvester_sim.model.wing import (UNITS, Wing, from_si, sample_scales, to_si,
-                                      wing_from_parameters)
+from harvester_sim.model.wing import (
+    UNITS,
+    Wing,
+    from_si,
+    sample_scales,
+    to_si,
+    wing_from_parameters,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 WORKED = ROOT / "config" / "wind_tunnel_wing.yaml"

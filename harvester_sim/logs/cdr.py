@@ -170,6 +170,7 @@ class Template:
         struct.pack_into("<" + fmt, self.data, self.at[path], *values)
 
     def bytes(self) -> bytes:
+        """The message's CDR bytes as they stand."""
         return bytes(self.data)
 
 

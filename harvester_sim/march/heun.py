@@ -20,7 +20,6 @@ import numpy as np
 from ..model.system import PolynomialSystem
 from .kernel import advance, input_rows, step_operators
 
-
 _OPERATORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 """system -> {dt: its StepOperators}: a march continued piece by piece (the live node, the
 step guard's stretches) builds the operators of a step once, not per piece."""

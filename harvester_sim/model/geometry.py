@@ -159,10 +159,12 @@ class SectionGeometry:
 
     @cached_property
     def main_outline(self) -> np.ndarray:
+        """The main part's placed polygon."""
         return self.main.apply(self.shape.main)
 
     @cached_property
     def flap_outline(self) -> np.ndarray:
+        """The flap's placed polygon."""
         return self.flap.apply(self.shape.flap)
 
 

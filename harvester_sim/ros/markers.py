@@ -19,6 +19,7 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..logs.cdr import Template
 from ..model.geometry import (
     EDGE_COLOUR,
     FLAP_COLOUR,
@@ -32,7 +33,6 @@ from ..model.geometry import (
     voltage_colour,
 )
 from ..model.parameters import Section
-from ..logs.cdr import Template
 from .messages import stamp
 
 (MAIN_FILL, FLAP_FILL, MAIN_EDGE, FLAP_EDGE, REST_CHORD, ELASTIC_AXIS, HINGE, TRANSDUCER,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..logs.cdr import Batch
-from ..model.system import DELTA, DELTA_DOT, V, XI, XI_DOT
+from ..model.system import DELTA, DELTA_DOT, XI, XI_DOT, V
 from . import messages
 
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
@@ -74,9 +74,6 @@ class SamplePublisher:
         """Encoders for ``systems`` (a reduced model's state carries its q coordinates)."""
         self.encoders = {name: SampleEncoder(None if s.basis is None else s.n)
                          for name, s in systems.items()}
-
-    def topic_names(self) -> list[str]:
-        return [pub.topic_name for pubs in self.pubs.values() for pub in pubs.values()]
 
     def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
         """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample

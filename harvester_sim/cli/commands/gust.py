@@ -2,8 +2,14 @@
 of ``lco`` (the limit cycle in Dryden turbulence, ``lco --gust dryden``)."""
 from __future__ import annotations
 
-from ..common import (add_case_arguments, add_json, add_model_arguments, emit, harvester_from,
-                      system_from)
+from ..common import (
+    add_case_arguments,
+    add_json,
+    add_model_arguments,
+    emit,
+    harvester_from,
+    system_from,
+)
 from ..si import add_wing_argument, headline, with_wing
 
 HISTORY_KEYS = ("tau", "w_g", "xi", "alpha_deg", "delta_deg", "v", "power")

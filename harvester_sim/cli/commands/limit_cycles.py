@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import re
 
-from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
-                      harvester_from, system_from)
+from ..common import (
+    Progress,
+    add_case_arguments,
+    add_json,
+    add_model_arguments,
+    emit,
+    harvester_from,
+    system_from,
+)
 from ..si import add_wing_argument, headline, with_wing
 from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
