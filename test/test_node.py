@@ -99,7 +99,7 @@ def test_real_time_for_ten_seconds(start, probe):
     probe.spin_for(1.0)
     first = len(states)
     clock_first = len(clock)
-    ticks = int(values(latest_status(diag, "harvester_sim: march"))["ticks"])
+    woken = int(values(latest_status(diag, "harvester_sim: march"))["ticks"])
     window = 10.0
     probe.spin_for(window)
     # every sample due in the window arrived: one per instant k / 50, each at the first
@@ -128,7 +128,7 @@ def test_real_time_for_ten_seconds(start, probe):
     assert v["missed_deadlines"] == "0"
     # one wake-up per sample (the markers ride on the sample ticks): 50 a second, not 200;
     # 1.1 s: the reports are a second apart
-    assert int(v["ticks"]) - ticks <= 50.0 * (window + 1.1) * 1.1, (int(v["ticks"]) - ticks)
+    assert int(v["ticks"]) - woken <= 50.0 * (window + 1.1) * 1.1, (int(v["ticks"]) - woken)
     assert float(v["achieved_real_time_factor"]) == pytest.approx(1.0, rel=0.02)
 
 

@@ -67,13 +67,17 @@ class SamplePublisher:
             kind, f"{name}/{topic}" if several else topic, qos) for topic, kind in TOPICS}
             for name in systems}
         self.encoders = {}
-        self.log = None
+        self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
+        self.log = None                                      # the model reuses its layout
         self.rebuild(systems)
 
     def rebuild(self, systems: dict) -> None:
         """Encoders for ``systems`` (a reduced model's state carries its q coordinates)."""
-        self.encoders = {name: SampleEncoder(None if s.basis is None else s.n)
-                         for name, s in systems.items()}
+        for name, s in systems.items():
+            q = None if s.basis is None else s.n
+            if q not in self._made:
+                self._made[q] = SampleEncoder(q)
+            self.encoders[name] = self._made[q]
 
     def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
         """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample
