@@ -264,12 +264,12 @@ def test_warm_up_loads_the_compiled_kernel_and_changes_nothing():
     pytest.importorskip("numba")
     code = ("from harvester_sim.march import kernel; from harvester_sim.ros.live import LiveMarch;"
             "from harvester_sim.ros.parameters import defaults;"
-            "live = LiveMarch({**defaults(), 'model': 'both'}); before = len("
-            "kernel._advance_compiled.signatures); live.warm_up();"
-            "print(before, len(kernel._advance_compiled.signatures), live.tau, live.steps)")
+            "live = LiveMarch({**defaults(), 'model': 'both'}); before = ("
+            "kernel.loaded()); live.warm_up();"
+            "print(before, kernel.loaded(), live.tau, live.steps)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True).stdout.split()
-    assert out == ["0", "1", "0.0", "0"], out
+    assert out == ["0", "2", "0.0", "0"], out   # NFOM and NROM: one kernel each
     live = LiveMarch({**defaults(), "model": "both"})
     states = {name: z.copy() for name, z in live.states.items()}
     live.warm_up()

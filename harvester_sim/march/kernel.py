@@ -22,8 +22,10 @@ extended vector X = (x, p x, (p + dt p A) x, alpha) and a step is
 one vectorised sweep with no scalar dot-product chain on the critical path. This is
 algebraically the reference step of :mod:`.heun`; the two differ by rounding only
 (test_march checks 1e-12). Cases are independent, so the compiled kernel marches them one
-after the other, each with its operators resident in L1; the numpy fallback (numba
-missing, or ``backend="numpy"``) vectorises the same step over the batch axis instead.
+after the other, each with its operators resident in L1, compiled once per shape (state
+dimension, springs, inputs or none) so that its loops have fixed lengths; the numpy
+fallback (numba missing, or ``backend="numpy"``) vectorises the same step over the batch
+axis instead.
 Springs are padded to a common count and power set with zero coefficients, and X to a
 whole number of SIMD lanes with zero rows, which adds exact zeros only.
 """
@@ -181,8 +183,10 @@ def advance(ops: StepOperators, cases: np.ndarray, x: np.ndarray, n_steps: int,
                              f"got {inputs.shape}")
     big_x = ops.extend(cases, x[cases])
     if check_backend(backend) == "numba":
-        _advance_compiled(ops.m_t, ops.h1, ops.h2, ops.pg, ops.coeffs, ops.powers, cases,
-                          big_x, n_steps, every, samples, peaks, ops.hu, ops.pb, inputs, hold)
+        kernel = _compiled(ops.n, ops.m_t.shape[2], ops.springs,
+                           tuple(int(pw) for pw in ops.powers), inputs.shape[2] > 0)
+        kernel(ops.m_t, ops.h1, ops.h2, ops.pg, ops.coeffs, cases, big_x, n_steps, every,
+               samples, peaks, ops.hu, ops.pb, inputs, hold)
     else:
         _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks, inputs, hold)
     x[cases] = big_x[:, :ops.n]
@@ -220,80 +224,113 @@ def _advance_numpy(ops, cases, big_x, n_steps, every, samples, peaks, inputs, ho
     big_x[:] = xx
 
 
-def _advance_loops(m_t, h1, h2, pg, coeffs, powers, cases, big_x, n_steps, every, samples,
-                   peaks, hu, pb, inputs, hold):
-    n = m_t.shape[1]
-    w = m_t.shape[2]
-    k = pg.shape[1]
-    m = inputs.shape[2]
-    npow = powers.shape[0]
-    xc = np.empty(w)
-    xn = np.empty(w)
-    s1 = np.empty(k)
-    s2 = np.empty(k)
-    cu = np.zeros(w)
-    cy = np.zeros(k)
-    for ci in range(cases.shape[0]):
-        c = cases[ci]
-        for i in range(w):
-            xc[i] = big_x[ci, i]
-        peak = 0.0
-        for step in range(n_steps):
-            if m > 0 and step % hold == 0:
-                r = step // hold
-                for i in range(w):
-                    cu[i] = 0.0
+def _loops(n: int, w: int, k: int, powers: tuple, forced: bool):
+    """The per-case march loop of one shape: state dimension ``n``, extended width ``w``,
+    ``k`` springs over ``powers``, with inputs (``forced``) or without.
+
+    The shape is baked in as constants so that, compiled, every inner loop has a fixed
+    trip count: the matvec unrolls over x and vectorises across the lanes of X with its
+    sums in registers, and a march without inputs carries no input work at all. Each lane
+    sums its terms in the same order whatever the shape (x_0 .. x_n-1, then each spring's
+    H1 s1 + H2 s2, then the input term), so the bits do not depend on how it is compiled.
+    The sums start from +0.0 and so never end on -0.0: adding a zero input term leaves
+    them unchanged, and zero inputs march bit for bit as no inputs.
+    """
+    npow = len(powers)
+    alpha_at = n + 2 * k
+
+    def loops(m_t, h1, h2, pg, coeffs, cases, big_x, n_steps, every, samples, peaks,
+              hu, pb, inputs, hold):
+        m = inputs.shape[2]
+        xc = np.empty(w)
+        xn = np.empty(w)
+        s1 = np.empty(k)
+        s2 = np.empty(k)
+        cu = np.zeros(w)
+        cy = np.zeros(k)
+        for ci in range(cases.shape[0]):
+            c = cases[ci]
+            mt, g1, g2, q, cf = m_t[c], h1[c], h2[c], pg[c], coeffs[c]
+            for i in range(w):
+                xc[i] = big_x[ci, i]
+            peak = 0.0
+            to_record, row = every, 0
+            to_input, row_in = 0, 0
+            for _ in range(n_steps):
+                if forced:
+                    if to_input == 0:           # the next input row: its two terms
+                        to_input = hold
+                        for i in range(w):
+                            cu[i] = 0.0
+                        for a in range(k):
+                            cy[a] = 0.0
+                        for j in range(m):
+                            uj = inputs[row_in, ci, j]
+                            for i in range(w):
+                                cu[i] += hu[c, j, i] * uj
+                            for a in range(k):
+                                cy[a] += pb[c, a, j] * uj
+                        row_in += 1
+                    to_input -= 1
                 for a in range(k):
-                    cy[a] = 0.0
-                for j in range(m):
-                    uj = inputs[r, ci, j]
-                    for i in range(w):
-                        cu[i] += hu[c, j, i] * uj
+                    y = xc[n + a]
+                    s = 0.0
+                    for j in range(npow):
+                        s += cf[a, j] * y ** powers[j]
+                    s1[a] = s
+                for a in range(k):
+                    y = xc[n + k + a]
+                    if forced:
+                        y += cy[a]
+                    for b in range(k):
+                        y += q[a, b] * s1[b]
+                    s = 0.0
+                    for j in range(npow):
+                        s += cf[a, j] * y ** powers[j]
+                    s2[a] = s
+                for i in range(w):
+                    acc = 0.0
+                    for j in range(n):
+                        acc += mt[j, i] * xc[j]
                     for a in range(k):
-                        cy[a] += pb[c, a, j] * uj
-            for a in range(k):
-                y = xc[n + a]
-                s = 0.0
-                for j in range(npow):
-                    s += coeffs[c, a, j] * y ** powers[j]
-                s1[a] = s
-            for a in range(k):
-                y = xc[n + k + a]
-                if m > 0:
-                    y += cy[a]
-                for b in range(k):
-                    y += pg[c, a, b] * s1[b]
-                s = 0.0
-                for j in range(npow):
-                    s += coeffs[c, a, j] * y ** powers[j]
-                s2[a] = s
+                        acc += g1[a, i] * s1[a] + g2[a, i] * s2[a]
+                    if forced:
+                        acc += cu[i]
+                    xn[i] = acc
+                for i in range(w):
+                    xc[i] = xn[i]
+                alpha = abs(xc[alpha_at])
+                if alpha > peak:
+                    peak = alpha
+                to_record -= 1
+                if to_record == 0:
+                    to_record = every
+                    for i in range(n):
+                        samples[row, ci, i] = xc[i]
+                    row += 1
             for i in range(w):
-                xn[i] = 0.0
-            for j in range(n):
-                xj = xc[j]
-                for i in range(w):
-                    xn[i] += m_t[c, j, i] * xj
-            for a in range(k):
-                for i in range(w):
-                    xn[i] += h1[c, a, i] * s1[a] + h2[c, a, i] * s2[a]
-            if m > 0:
-                for i in range(w):
-                    xn[i] += cu[i]
-            for i in range(w):
-                xc[i] = xn[i]
-            alpha = abs(xc[n + 2 * k])
-            if alpha > peak:
-                peak = alpha
-            if (step + 1) % every == 0:
-                r = (step + 1) // every - 1
-                for i in range(n):
-                    samples[r, ci, i] = xc[i]
-        for i in range(w):
-            big_x[ci, i] = xc[i]
-        peaks[ci] = peak
+                big_x[ci, i] = xc[i]
+            peaks[ci] = peak
+
+    return loops
 
 
-_advance_compiled = njit(cache=True, nogil=True)(_advance_loops) if HAVE_NUMBA else None
+_KERNELS: dict = {}
+"""(n, w, k, powers, forced) -> the compiled :func:`_loops` of that shape."""
+
+
+def _compiled(n: int, w: int, k: int, powers: tuple, forced: bool):
+    """:func:`_loops` of this shape compiled (once per process; numba's cache keeps the
+    machine code of each shape on disk, keyed by the shape)."""
+    key = (n, w, k, powers, forced)
+    if key not in _KERNELS:
+        _KERNELS[key] = njit(cache=True, nogil=True)(_loops(*key))
+    return _KERNELS[key]
+
+
+def loaded() -> int:
+    """Compiled march kernels loaded in this process (one per shape marched so far)."""
+    return sum(len(kernel.signatures) for kernel in _KERNELS.values())
 
 
 def warm_up() -> None:
