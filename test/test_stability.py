@@ -15,8 +15,9 @@ from _cli import in_process
 
 from harvester_sim.march import find_lco, find_lcos, integrate
 from harvester_sim.march.lco import LcoResult, _contradiction
-from harvester_sim.march.stability import (SAFETY, StabilityError, StepGuard, amplification,
-                                           march_stable, region_steps, step_limits)
+from harvester_sim.march.stability import (SAFETY, StabilityError, StepGuard, _boundary,
+                                           amplification, march_stable, region_steps,
+                                           step_limits)
 from harvester_sim.model import Harvester, nfom
 from harvester_sim.ros.live import LiveMarch
 from harvester_sim.ros.parameters import BY_NAME, defaults
@@ -38,6 +39,29 @@ def test_region_steps_lie_on_the_boundary_of_heuns_region():
     assert np.all(np.abs(amplification(lam * h * 1.001)) > 1.0)
     assert region_steps([-137.0])[0] == pytest.approx(2 / 137.0, rel=1e-14)   # 2 / |lambda|
     assert step_limits([-137.0])[0] == pytest.approx(SAFETY * 2 / 137.0, rel=1e-14)
+
+
+def _bisected_boundary(s: float) -> float:
+    """The root of u^3/4 + s u^2 + 2 s^2 u + 2 s on (0, 3] by bisection to the last bit."""
+    lo, hi = 0.0, 3.0
+    while True:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            return mid
+        if ((0.25 * mid + s) * mid + 2.0 * s * s) * mid + 2.0 * s < 0:
+            lo = mid
+        else:
+            hi = mid
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.floats(-1.0, -1e-9))
+def test_the_region_edge_is_the_cubics_root_to_rounding(s):
+    # the closed form against a bisection run until the bracket cannot shrink
+    u = float(_boundary(np.array([s]))[0])
+    assert u == pytest.approx(_bisected_boundary(s), rel=2e-15, abs=0)
+    z = u * complex(s, math.sqrt(1.0 - s * s))            # on the ray at cos(angle) = s
+    assert abs(amplification(z)) == pytest.approx(1.0, rel=0, abs=1e-14)
 
 
 def test_step_limits_for_oscillating_and_growing_modes():

@@ -74,15 +74,19 @@ def amplification(z):
 def _boundary(s: np.ndarray) -> np.ndarray:
     """The positive root u* of u^3/4 + s u^2 + 2 s^2 u + 2 s = 0 for s in [-1, 0): where the
     ray from 0 at cos(angle) = s leaves the region, in units of |z|. The cubic increases
-    monotonically (its derivative has no real root), u* lies in (0, 3]."""
-    lo, hi = np.zeros_like(s), np.full_like(s, 3.0)
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        f = ((0.25 * mid + s) * mid + 2.0 * s * s) * mid + 2.0 * s
-        neg = f < 0
-        lo = np.where(neg, mid, lo)
-        hi = np.where(neg, hi, mid)
-    return 0.5 * (lo + hi)
+    monotonically (its derivative 3u^2/4 + 2 s u + 2 s^2 has no real root), so u* is its one
+    real root, in (0, 3]: Cardano's formula, polished by two Newton steps to rounding."""
+    s = np.asarray(s, dtype=float)
+    # u = t - 4 s / 3 gives t^3 + p t + q = 0 with p = 8 s^2 / 3 > 0: one real root
+    p3 = (8.0 / 9.0) * s * s                                    # p / 3
+    half_q = s * (4.0 - (80.0 / 27.0) * s * s)                  # q / 2
+    root = np.sqrt(half_q * half_q + p3 ** 3)
+    w = np.cbrt(-half_q - np.copysign(root, half_q))            # the larger of the two cubes
+    u = w - p3 / w - (4.0 / 3.0) * s
+    for _ in range(2):
+        f = ((0.25 * u + s) * u + 2.0 * s * s) * u + 2.0 * s
+        u = u - f / ((0.75 * u + 2.0 * s) * u + 2.0 * s * s)
+    return u
 
 
 def region_steps(eigenvalues: np.ndarray) -> np.ndarray:
