@@ -66,6 +66,20 @@ def _derivative(c: np.ndarray) -> np.ndarray:
     return c[:, 1:] * np.arange(1, c.shape[1])
 
 
+def _iterate(update, s: np.ndarray, count: int) -> np.ndarray:
+    """``count`` applications of ``update`` to ``s``, cut short once the iterates repeat
+    (a fixed point, or the two neighbouring floats that rounding can leave Newton's
+    method alternating between): the rest would only repeat them, so the result is the
+    same bits as the full count."""
+    before = None
+    for done in range(count):
+        new = update(s)
+        if before is not None and np.array_equal(new, before):
+            return new if (count - done - 1) % 2 == 0 else s
+        before, s = s, new
+    return s
+
+
 def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np.ndarray:
     """Times where ``y`` crosses zero upwards (y[i] < 0 <= y[i+1]).
 
@@ -79,10 +93,13 @@ def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np
     if refine and i.size and t.size >= 3:
         c, _ = _fit(t, y, i, CROSSING_POINTS, CROSSING_POINTS // 2 - 1)
         dc = _derivative(c)
-        for _ in range(_NEWTON):
+
+        def newton(s):
             slope = _horner(dc, s)
             step = np.divide(_horner(c, s), slope, out=np.zeros_like(s), where=slope > 0)
-            s = np.clip(s - step, 0.0, 1.0)
+            return np.minimum(np.maximum(s - step, 0.0), 1.0)
+
+        s = _iterate(newton, s, _NEWTON)
     return t[i] + (t[i + 1] - t[i]) * s
 
 
@@ -100,11 +117,14 @@ def refined_maxima(t: np.ndarray, y: np.ndarray, anchors: np.ndarray) -> np.ndar
     # start from the vertex of the parabola through the anchor and its neighbours
     a, b = c[:, 2], c[:, 1]
     s = np.clip(np.divide(-b, 2 * a, out=np.zeros_like(b), where=a < 0), -1.0, 1.0)
-    start = s.copy()
-    for _ in range(_NEWTON):
+    start = s
+
+    def newton(s):
         curv = _horner(ddc, s)
         step = np.divide(_horner(dc, s), curv, out=np.zeros_like(s), where=curv < 0)
-        s = np.clip(s - step, -1.0, 1.0)
+        return np.minimum(np.maximum(s - step, -1.0), 1.0)
+
+    s = _iterate(newton, s, _NEWTON)
     return np.maximum.reduce([_horner(c, s), _horner(c, start), y[anchors]])
 
 

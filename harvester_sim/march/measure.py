@@ -113,7 +113,9 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
                                                      harvester.enabled, period_two_tol)
         power = float(chi * mean_v2 / r) if harvester.enabled else None
     else:
-        amp = np.maximum(xw.max(axis=0), -xw.min(axis=0))
+        amp = np.zeros(width)
+        for col in (col for col in _AMPLITUDE_COLUMNS if col < width):   # the ones reported
+            amp[col] = max(xw[:, col].max(), -xw[:, col].min())
         peak_ref = float(np.max(np.abs(ref_w)))
         mean_ref2 = float(np.mean(ref_w ** 2))
         power = float(np.mean(chi * xw[:, V] ** 2 / r)) if harvester.enabled else None
