@@ -9,7 +9,12 @@ Prints, in one run, each figure beside the naive loop measured in the same run:
 
 The naive loop is ``integrate_reference`` (two residuals per step through numpy). Where
 running it to the end would take minutes (the batch and the whole map), its rate is
-measured on fewer steps and the time extrapolated linearly (it is marked so).
+measured on fewer steps and the time extrapolated linearly (it is marked so). Times are
+wall times (best of several) with the process CPU time beside them: on a loaded machine
+the CPU time is the steadier figure.
+
+``BENCH_SMOKE=1``: tiny sizes (a short block, a 2 x 2 map), every figure still printed,
+in a few seconds: a check that the benchmark runs, not a measurement.
 
 Reusable: ``best_of``, ``time_march``, ``time_reference`` (imported by bench/nrom.py).
 Run: ``.venv/bin/python bench/march.py``.
@@ -27,27 +32,29 @@ import numpy as np
 from harvester_sim.march import initial_state, integrate, integrate_batch, integrate_reference
 from harvester_sim.model import Harvester, nfom
 
-BLOCK = 20000  # 1000 tau at dtau = 0.05
+SMOKE = os.environ.get("BENCH_SMOKE") == "1"
+BLOCK = 200 if SMOKE else 20000  # 1000 tau at dtau = 0.05 (10 tau in smoke mode)
 
 
-def best_of(fn, repeat: int = 5) -> float:
-    """Best wall time of ``repeat`` calls of ``fn()`` (seconds)."""
+def best_of(fn, repeat: int = 5, clock=time.perf_counter) -> float:
+    """Best time of ``repeat`` calls of ``fn()`` (seconds) on ``clock`` (wall by default,
+    ``time.process_time`` for the CPU time)."""
     best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
+    for _ in range(1 if SMOKE else repeat):
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 
 def time_march(system, n_steps: int = BLOCK, *, dt: float = 0.05, backend=None,
-               repeat: int = 5) -> float:
-    """Best wall time of ``n_steps`` steps of the fast march of ``system`` from the paper's
-    initial state (after one warm-up call, so JIT compile/cache load is excluded)."""
+               repeat: int = 5, clock=time.perf_counter) -> float:
+    """Best time (on ``clock``) of ``n_steps`` steps of the fast march of ``system`` from the
+    paper's initial state (after one warm-up call, so JIT compile/cache load is excluded)."""
     x0 = initial_state(system)
     integrate(system, x0, 10, dt, backend=backend)
     return best_of(lambda: integrate(system, x0, n_steps, dt, record_every=n_steps,
-                                     backend=backend), repeat)
+                                     backend=backend), repeat, clock)
 
 
 def time_reference(system, n_steps: int = BLOCK, *, dt: float = 0.05, repeat: int = 1) -> float:
@@ -57,9 +64,11 @@ def time_reference(system, n_steps: int = BLOCK, *, dt: float = 0.05, repeat: in
                    repeat)
 
 
-def jit_times() -> tuple[float, float]:
-    """(cold compile, cache load) of the kernel: first call in fresh interpreters, the first
-    with an empty numba cache directory, the second reusing it."""
+def jit_times() -> tuple[float | None, float]:
+    """(cold compile, cache load) of the kernel of one shape: first call in fresh
+    interpreters, the first with an empty numba cache directory, the second reusing it.
+    In smoke mode the cold compile (seconds) is skipped (None) and the cache load is
+    timed on the package's own cache."""
     code = ("import time; t = time.perf_counter()\n"
             "from harvester_sim.march import integrate, initial_state\n"
             "from harvester_sim.model import nfom\n"
@@ -67,20 +76,28 @@ def jit_times() -> tuple[float, float]:
             "t0 = time.perf_counter(); integrate(s, x0, 1); t1 = time.perf_counter()\n"
             "integrate(s, x0, 1); t2 = time.perf_counter()\n"
             "print((t1 - t0) - (t2 - t1))\n")
+    run = [sys.executable, "-c", code]
+
+    def first_call(env=None) -> float:
+        return float(subprocess.run(run, env=env, capture_output=True, text=True,
+                                    check=True).stdout)
+
+    if SMOKE:
+        return None, first_call()
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        run = [sys.executable, "-c", code]
-        cold = float(subprocess.run(run, env=env, capture_output=True, text=True,
-                                    check=True).stdout)
-        warm = float(subprocess.run(run, env=env, capture_output=True, text=True,
-                                    check=True).stdout)
-    return cold, warm
+        return first_call(env), first_call(env)
+
+
+def map_grid() -> tuple[tuple, tuple]:
+    """(chis, rs) of the map benchmarked: the CLI's default 8 x 13 (2 x 2 in smoke mode)."""
+    from harvester_sim.studies.power_map import DEFAULT_CHIS, DEFAULT_RS
+    return ((0.2, 1.0), (1.0, 10.0)) if SMOKE else (DEFAULT_CHIS, DEFAULT_RS)
 
 
 def map_cells(mounting: str = "plunge"):
-    from harvester_sim.studies.power_map import DEFAULT_CHIS, DEFAULT_RS
-    return [nfom(7.0, harvester=Harvester(mounting, chi, r))
-            for chi in DEFAULT_CHIS for r in DEFAULT_RS]
+    chis, rs = map_grid()
+    return [nfom(7.0, harvester=Harvester(mounting, chi, r)) for chi in chis for r in rs]
 
 
 def main() -> int:
@@ -93,13 +110,17 @@ def main() -> int:
           f"shared machine vary with the load, CPU times less)")
     if HAVE_NUMBA:
         cold, warm = jit_times()
-        print(f"JIT: cold compile {cold:.2f} s, cache load {warm:.3f} s (excluded below)")
+        print("JIT: cold compile " + ("not timed (smoke mode)" if cold is None else
+                                      f"{cold:.2f} s") + f", cache load {warm:.3f} s "
+              "(excluded below)")
 
     case = nfom(7.0, harvester=Harvester("plunge", 0.2, 1.0))
     fast = time_march(case)
+    fast_cpu = time_march(case, clock=time.process_time)
     naive = time_reference(case)
-    print("\n1. one case, 1000 tau (20000 steps), plunge chi = 0.2 r = 1, U* = 7")
-    print(f"   kernel {1e3 * fast:8.2f} ms  {BLOCK / fast / 1e6:7.2f} M steps/s   (target <= 10 ms)")
+    print(f"\n1. one case, {BLOCK * 0.05:g} tau ({BLOCK} steps), plunge chi = 0.2 r = 1, U* = 7")
+    print(f"   kernel {1e3 * fast:8.2f} ms  {BLOCK / fast / 1e6:7.2f} M steps/s  (CPU "
+          f"{BLOCK / fast_cpu / 1e6:.2f} M steps/s)   (target <= 10 ms for 20000 steps)")
     print(f"   naive  {1e3 * naive:8.1f} ms  {BLOCK / naive / 1e6:7.3f} M steps/s   "
           f"ratio {naive / fast:.0f}x")
 
@@ -107,10 +128,10 @@ def main() -> int:
     x0 = np.array([initial_state(s) for s in cells])
     integrate_batch(cells, x0, 10)
     batch = best_of(lambda: integrate_batch(cells, x0, BLOCK, record_every=BLOCK), 3)
-    numpy_steps = 2000
+    numpy_steps = BLOCK // 10
     numpy_batch = best_of(lambda: integrate_batch(cells, x0, numpy_steps, record_every=numpy_steps,
                                                   backend="numpy"), 1)
-    naive_steps = 200
+    naive_steps = BLOCK // 100
     naive_batch = best_of(lambda: [integrate_reference(s, x, naive_steps, record_every=naive_steps)
                                    for s, x in zip(cells, x0)], 1)
     rate = len(cells) * BLOCK / batch
@@ -122,24 +143,27 @@ def main() -> int:
     print(f"   naive         {naive_rate / 1e6:8.4f} M case-steps/s  ({naive_steps} steps each)"
           f"   ratio {rate / naive_rate:.0f}x")
 
+    chis, rs = map_grid()
+    options = {"chis": chis, "rs": rs, "block_steps": BLOCK}
     print(f"\n3. full {len(cells)}-cell power map at U* = 7 (target <= 3 s)")
     for mounting in ("plunge", "pitch"):
         start, cpu = time.perf_counter(), time.process_time()
-        result = power_map(7.0, mounting)
+        result = power_map(7.0, mounting, **options)
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         # case-steps the map marched: every block, plus the re-marched last block of a cycle
         steps = BLOCK * sum(c["blocks"] + (c["status"] != "decayed") for c in result["cells"])
         with executor_for(workers=os.cpu_count() or 1) as executor:
             start = time.perf_counter()
-            power_map(7.0, mounting, executor=executor)
+            power_map(7.0, mounting, executor=executor, **options)
             pooled = time.perf_counter() - start
         best = result["optimum"]
         print(f"   {mounting:6}  in-process {wall:6.2f} s (CPU {cpu:.2f} s), {os.cpu_count()} processes "
               f"{pooled:6.2f} s; naive {steps / naive_rate:7.0f} s (extrapolated from the "
               f"measured naive rate, {steps / 1e6:.1f} M case-steps)  ratio "
               f"{steps / naive_rate / wall:.0f}x")
-        print(f"           optimum {best['mean_power_ref']:.4e} at chi = {best['chi']:g}, "
-              f"r = {best['r']:.4g}; {result['counts']}")
+        print("           optimum " + ("none (no converged cell)" if best is None else
+                                       f"{best['mean_power_ref']:.4e} at chi = {best['chi']:g}, "
+                                       f"r = {best['r']:.4g}") + f"; {result['counts']}")
     return 0
 
 
