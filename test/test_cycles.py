@@ -14,8 +14,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.march.cycles import (alternates, classify, cycle_peaks, find_cycles,
-                                        integral, upward_crossings)
+from harvester_sim.march.cycles import (_iterate, alternates, classify, cycle_peaks,
+                                        find_cycles, integral, upward_crossings)
 from harvester_sim.march.measure import measure_cycle, settled_cycle
 from harvester_sim.model.system import ALPHA, DELTA, V, XI
 
@@ -240,3 +240,15 @@ def test_the_live_estimate_and_the_log_comparison_agree(both_at_7_5):
         assert status == estimate["status"]
         assert all(m[k] == estimate[k] for k in ("alpha_deg", "v", "period", "mean_power"))
 
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.lists(st.floats(1e-6, 1e6), min_size=1, max_size=8), st.integers(0, 15))
+def test_newton_cut_short_gives_the_bits_of_every_iteration(values, count):
+    # Heron's iteration for sqrt ends on a float or alternates between two neighbours
+    a = np.array(values)
+    update = lambda s: 0.5 * (s + a / s)          # noqa: E731
+    full = a.copy()
+    for _ in range(count):
+        full = update(full)
+    assert np.array_equal(_iterate(update, a.copy(), count), full)

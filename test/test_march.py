@@ -8,6 +8,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from harvester_sim.march import initial_state, integrate, integrate_batch, integrate_reference
 from harvester_sim.march.kernel import HAVE_NUMBA
@@ -162,3 +164,29 @@ def test_measure_without_harvester_uses_pitch():
     assert m["v"] is None and m["mean_power"] is None
     with pytest.raises(ValueError, match="x_full"):
         measure_cycle(t, _signals(t, alpha, 0.0), chi=0.0, r=1.0, mounting="none")
+
+
+# --- the compiled kernel on random systems ------------------------------------------------
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(st.sampled_from([(3, 1, (3,)), (6, 2, (1, 3, 5))]), st.integers(0, 2 ** 32 - 1),
+       st.integers(1, 9))
+def test_compiled_kernel_on_random_systems(shape, seed, every):
+    # each shape has its own compiled kernel: against the reference step, and inputs of
+    # zero against none bit for bit
+    n, k, powers = shape
+    rng = np.random.default_rng(seed)
+    system = PolynomialSystem(a=rng.normal(size=(n, n)) * 0.3 - np.eye(n),
+                              g=rng.normal(size=(n, k)) * 0.1, p=rng.normal(size=(k, n)),
+                              coeffs=rng.normal(size=(k, len(powers))), powers=powers,
+                              b=rng.normal(size=(n, 2)))
+    x0 = rng.normal(size=n) * 0.1
+    u = rng.normal(size=(-(-60 // every), 2)) * 0.1
+    x_ref, s_ref = integrate_reference(system, x0, 60, record_every=every, inputs=u)
+    x_end, samples = integrate(system, x0, 60, record_every=every, inputs=u, backend="numba")
+    assert np.allclose(samples, s_ref, rtol=0, atol=1e-12)
+    assert np.allclose(x_end, x_ref, rtol=0, atol=1e-12)
+    free = integrate(system, x0, 60, record_every=every, backend="numba")
+    zero = integrate(system, x0, 60, record_every=every, inputs=np.zeros(2), backend="numba")
+    assert all(np.array_equal(a, b) for a, b in zip(free, zero))

@@ -333,10 +333,19 @@ def loaded() -> int:
     return sum(len(kernel.signatures) for kernel in _KERNELS.values())
 
 
-def warm_up() -> None:
-    """Compile (or load from the numba cache) the kernel now, e.g. before forking workers,
-    so that they inherit it instead of each loading it again."""
-    if HAVE_NUMBA:
+def warm_up(systems=None, dt: float = 0.05, *, inputs: bool = False) -> None:
+    """Compile (or load from numba's cache) now the kernels that marches of ``systems``
+    (default: the NFOM at U* = 7) use, e.g. before forking workers (they inherit them) or
+    before a live clock starts; ``inputs``: the kernels with inputs too, for the systems
+    that have any (a kernel is per shape, and inputs are part of it)."""
+    if not HAVE_NUMBA:
+        return
+    if systems is None:
         from ..model import nfom
-        ops = step_operators([nfom(7.0)], 0.05)
-        advance(ops, np.arange(1), np.zeros((1, ops.n)), 1)
+        systems = [nfom(7.0)]
+    for system in systems:
+        ops = step_operators([system], dt)
+        x = np.zeros((1, ops.n))
+        advance(ops, np.arange(1), x, 1)
+        if inputs and ops.inputs:
+            advance(ops, np.arange(1), x, 1, inputs=np.zeros((1, 1, ops.inputs)))
