@@ -128,6 +128,8 @@ def main() -> int:
     x0 = np.array([initial_state(s) for s in cells])
     integrate_batch(cells, x0, 10)
     batch = best_of(lambda: integrate_batch(cells, x0, BLOCK, record_every=BLOCK), 3)
+    batch_cpu = best_of(lambda: integrate_batch(cells, x0, BLOCK, record_every=BLOCK), 3,
+                        time.process_time)
     numpy_steps = BLOCK // 10
     numpy_batch = best_of(lambda: integrate_batch(cells, x0, numpy_steps, record_every=numpy_steps,
                                                   backend="numpy"), 1)
@@ -137,7 +139,8 @@ def main() -> int:
     rate = len(cells) * BLOCK / batch
     naive_rate = len(cells) * naive_steps / naive_batch
     print(f"\n2. batch of {len(cells)} cases (the plunge map cells), one block each")
-    print(f"   kernel        {rate / 1e6:8.2f} M case-steps/s  ({1e3 * batch:.0f} ms)")
+    print(f"   kernel        {rate / 1e6:8.2f} M case-steps/s  ({1e3 * batch:.0f} ms; CPU "
+          f"{len(cells) * BLOCK / batch_cpu / 1e6:.2f} M case-steps/s)")
     print(f"   numpy batched {len(cells) * numpy_steps / numpy_batch / 1e6:8.3f} M case-steps/s "
           f" (fallback without numba; {numpy_steps} steps)")
     print(f"   naive         {naive_rate / 1e6:8.4f} M case-steps/s  ({naive_steps} steps each)"
