@@ -13,6 +13,10 @@ measured on fewer steps and the time extrapolated linearly (it is marked so). Ti
 wall times (best of several) with the process CPU time beside them: on a loaded machine
 the CPU time is the steadier figure.
 
+``BENCH_BASELINE=<tree>`` (a checkout of another commit, e.g. a worktree of 330fe8f): the
+CPU time of the plunge map and the CPU rate of one case of that tree and of this one,
+each in a fresh interpreter, alternated three times (best of each), with the ratio.
+
 ``BENCH_SMOKE=1``: tiny sizes (a short block, a 2 x 2 map), every figure still printed,
 in a few seconds: a check that the benchmark runs, not a measurement.
 
@@ -26,6 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -100,6 +105,48 @@ def map_cells(mounting: str = "plunge"):
     return [nfom(7.0, harvester=Harvester(mounting, chi, r)) for chi in chis for r in rs]
 
 
+_AGAINST = """
+import sys, time
+from harvester_sim.march import initial_state, integrate
+from harvester_sim.model import Harvester, nfom
+from harvester_sim.studies.power_map import power_map
+chis, rs, steps = eval(sys.argv[1])
+case = nfom(7.0, harvester=Harvester("plunge", 0.2, 1.0))
+x0 = initial_state(case)
+integrate(case, x0, 10)
+power_map(7.0, "plunge", chis, rs, block_steps=steps)
+rate = 0.0
+for _ in range(7):
+    c = time.process_time(); integrate(case, x0, steps, record_every=steps)
+    rate = max(rate, steps / (time.process_time() - c))
+best = float("inf")
+for _ in range(2):
+    c = time.process_time(); power_map(7.0, "plunge", chis, rs, block_steps=steps)
+    best = min(best, time.process_time() - c)
+print(rate, best)
+"""
+
+
+def against(tree: str, rounds: int = 3) -> None:
+    """One case's CPU rate and the plunge map's CPU time here and in ``tree``, alternated."""
+    here = str(Path(__file__).resolve().parents[1])
+    chis, rs = map_grid()
+    figures = {here: [], tree: []}
+    for _ in range(1 if SMOKE else rounds):
+        for root in (tree, here):
+            env = dict(os.environ, PYTHONPATH=root)
+            out = subprocess.run([sys.executable, "-c", _AGAINST, repr((chis, rs, BLOCK))],
+                                 env=env, capture_output=True, text=True, check=True)
+            figures[root].append([float(v) for v in out.stdout.split()])
+    (rate, cpu), (base_rate, base_cpu) = ([max(f[0] for f in figures[r]),
+                                           min(f[1] for f in figures[r])] for r in (here, tree))
+    print(f"\n4. against {tree} (CPU, fresh interpreters, alternated, best of each)")
+    print(f"   one case  {rate / 1e6:7.2f} M steps/s  baseline {base_rate / 1e6:7.2f} M steps/s"
+          f"  ratio {rate / base_rate:.2f}x")
+    print(f"   map       {cpu:7.2f} s CPU       baseline {base_cpu:7.2f} s CPU"
+          f"        ratio {base_cpu / cpu:.2f}x faster")
+
+
 def main() -> int:
     from harvester_sim.march.kernel import HAVE_NUMBA
     from harvester_sim.studies.executors import executor_for
@@ -167,6 +214,8 @@ def main() -> int:
         print("           optimum " + ("none (no converged cell)" if best is None else
                                        f"{best['mean_power_ref']:.4e} at chi = {best['chi']:g}, "
                                        f"r = {best['r']:.4g}") + f"; {result['counts']}")
+    if os.environ.get("BENCH_BASELINE"):
+        against(os.environ["BENCH_BASELINE"])
     return 0
 
 
