@@ -123,7 +123,8 @@ best = float("inf")
 for _ in range(2):
     c = time.process_time(); power_map(7.0, "plunge", chis, rs, block_steps=steps)
     best = min(best, time.process_time() - c)
-print(rate, best)
+import harvester_sim
+print(rate, best, harvester_sim.__file__)
 """
 
 
@@ -134,10 +135,13 @@ def against(tree: str, rounds: int = 3) -> None:
     figures = {here: [], tree: []}
     for _ in range(1 if SMOKE else rounds):
         for root in (tree, here):
-            env = dict(os.environ, PYTHONPATH=root)
+            env = dict(os.environ, PYTHONPATH=root)     # run in root: '' leads sys.path
             out = subprocess.run([sys.executable, "-c", _AGAINST, repr((chis, rs, BLOCK))],
-                                 env=env, capture_output=True, text=True, check=True)
-            figures[root].append([float(v) for v in out.stdout.split()])
+                                 env=env, cwd=root, capture_output=True, text=True,
+                                 check=True).stdout.split()
+            if not Path(out[2]).resolve().is_relative_to(Path(root).resolve()):
+                raise RuntimeError(f"{root}: imported harvester_sim from {out[2]}")
+            figures[root].append([float(v) for v in out[:2]])
     (rate, cpu), (base_rate, base_cpu) = ([max(f[0] for f in figures[r]),
                                            min(f[1] for f in figures[r])] for r in (here, tree))
     print(f"\n4. against {tree} (CPU, fresh interpreters, alternated, best of each)")
