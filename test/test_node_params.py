@@ -259,7 +259,7 @@ def test_a_log_error_shows_on_diagnostics_and_the_march_goes_on(node):
 
 def test_warm_up_loads_the_compiled_kernel_and_changes_nothing():
     """The node warms the kernel before its clock starts: in a new process, the compiled
-    march has a loaded signature after ``warm_up`` alone, and the march is where it was."""
+    march has its kernels loaded after ``warm_up`` alone, and the march is where it was."""
     import subprocess
     import sys
     pytest.importorskip("numba")
@@ -270,7 +270,8 @@ def test_warm_up_loads_the_compiled_kernel_and_changes_nothing():
             "print(before, kernel.loaded(), live.tau, live.steps)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True).stdout.split()
-    assert out == ["0", "2", "0.0", "0"], out   # NFOM and NROM: one kernel each
+    # NFOM and NROM, each with and without inputs: the first command does not stall a tick
+    assert out == ["0", "4", "0.0", "0"], out
     live = LiveMarch({**defaults(), "model": "both"})
     states = {name: z.copy() for name, z in live.states.items()}
     live.warm_up()

@@ -275,11 +275,12 @@ class LiveMarch:
 
     # -- stepping ----------------------------------------------------------------
     def warm_up(self) -> None:
-        """Load the compiled march kernel (numba loads it from its cache on first use,
-        0.2-1.6 s in a new process) by marching a step from a copy of each state; nothing
-        of the march changes."""
-        for name, system in self.systems.items():
-            integrate(system, self.states[name], 1, self.config["dt"])
+        """Load the compiled march kernels of every model, without and with inputs
+        (numba loads each from its cache on first use, 0.2-1.6 s in a new process), so
+        that neither the first tick nor the first command stalls; nothing of the march
+        changes."""
+        from ..march.kernel import warm_up
+        warm_up(list(self.systems.values()), self.config["dt"], inputs=True)
 
     def advance(self, n_steps: int, substeps: dict[str, int] | None = None) -> Chunk:
         """March ``n_steps`` steps of dt (fewer if the state diverges: then ``fault`` is set),

@@ -60,7 +60,7 @@ def state(x_full, z, tau: float, sim_time_s: float) -> JointState:
 
 
 def inputs(record, names) -> JointState:
-    """A march record (:class:`harvester_sim.ros.live.Record`): positions are the held
+    """A march record (:class:`harvester_sim.live.march.Record`): positions are the held
     command of each input (``names``), then ``step`` (steps before the first one it applies
     to), ``reset`` (1: the state was reset there) and ``substeps/<model>``; effort = [tau]."""
     labels = list(names) + ["step", "reset"] + [f"substeps/{n}" for n in record.substeps]
