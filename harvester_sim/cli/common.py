@@ -6,12 +6,14 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from ..ros.parameters import BY_NAME
+from .parser import GIVEN, Needs, check_rules, closest
 
 
 def _range(name: str) -> tuple[float, float]:
@@ -52,6 +54,9 @@ ARGUMENT_RANGES = {
     # pictures of a log: seconds of simulated time, frames per second of video
     "t_from": (0.0, 1e12, "real"), "t_to": (0.0, 1e12, "real"), "at": (0.0, 1e12, "real"),
     "window": (0.0, 3600.0, "open"), "fps": (0.0, 120.0, "open"), "speed": (1e-3, 1e3, "real"),
+    # replay (logs.replay's RATE_MAX, CLOCK_MAX, WAIT_MAX) and the view's TCP port
+    "rate": (0.0, 1e4, "real"), "clock": (0.0, 1e4, "open"), "wait": (0.0, 3600.0, "real"),
+    "start": (0.0, 1e12, "real"), "port": (0, 65535, "int"),
 }
 OPTION_NAMES = {"t_from": "from", "t_to": "to"}
 """Options whose argparse dest is not their name."""
@@ -63,7 +68,8 @@ OUTPUT_FILES = ("plot", "out")
 
 def check_number(name: str, value, low: float, high: float, kind: str = "real"):
     """``value`` finite and within [low, high] ((low, high] for kind "open"), an integer
-    for kind "int"; ValueError naming the option otherwise."""
+    for kind "int", never a negative zero (its sign means nothing); ValueError naming the
+    option otherwise."""
     option = "--" + name.replace("_", "-")
     if isinstance(value, (list, tuple)):
         for v in value:
@@ -75,12 +81,34 @@ def check_number(name: str, value, low: float, high: float, kind: str = "real"):
         bounds = f"{'(' if kind == 'open' else '['}{low:g}, {high:g}]"
         what = "an integer" if kind == "int" else "a finite number"
         raise ValueError(f"{option} must be {what} in {bounds}, got {value!r}")
+    if value == 0 and math.copysign(1.0, value) < 0:
+        raise ValueError(f"{option} is a signed zero (-0), whose sign means nothing: write 0")
     return value
 
 
+def writable(option: str, path, folder: Path, probe: Path | None = None) -> None:
+    """Prove that ``probe`` (a new file), or else a new file in ``folder``, can be written
+    by creating and removing it; an existing ``probe`` is opened for appending (nothing
+    written). What the process can write is what the system says here, not what
+    ``os.access`` guesses (root passes it for /proc and /sys); ValueError, one line."""
+    try:
+        if probe is not None and probe.exists():
+            with open(probe, "ab"):
+                pass
+        elif probe is not None:
+            os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+            probe.unlink()
+        else:
+            fd, name = tempfile.mkstemp(dir=folder, prefix=".harvester-sim-probe-")
+            os.close(fd)
+            os.unlink(name)
+    except OSError as exc:
+        raise ValueError(f"cannot write {option} {path}: {exc.strerror or exc}") from None
+
+
 def output_file(option: str, path: str, *, image: bool = False) -> Path:
-    """A file to write, checked before any work: a name, in an existing folder that can be
-    written, not a folder itself; with ``image`` a format matplotlib writes."""
+    """A file to write, checked before any work: a name, in an existing folder, not a
+    folder itself, writable (:func:`writable`); with ``image`` a format matplotlib writes."""
     if not str(path).strip():
         raise ValueError(f"{option} needs a file name")
     target = Path(path)
@@ -89,31 +117,144 @@ def output_file(option: str, path: str, *, image: bool = False) -> Path:
     folder = target.parent
     if not folder.is_dir():
         raise ValueError(f"cannot write {option} {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"cannot write {option} {path}: no permission in folder {folder}")
     if image:
         from matplotlib.backend_bases import FigureCanvasBase
         formats = FigureCanvasBase.get_supported_filetypes()
         if target.suffix[1:].lower() not in formats:
             raise ValueError(f"cannot write {option} {path}: the name must end in an image "
                              f"format ({', '.join('.' + f for f in sorted(formats))})")
+    writable(option, path, folder, target)
     return target
 
 
 def output_folder(option: str, path: str) -> Path:
-    """A folder to write into (created by the command): a name, not an existing file."""
+    """A folder to write into (created by the command): a name, not an existing file, in
+    (or below) a folder where files can be written (:func:`writable`)."""
     if not str(path).strip():
         raise ValueError(f"{option} needs a folder name")
     target = Path(path)
     if target.exists() and not target.is_dir():
         raise ValueError(f"cannot write {option} {path}: it is a file, not a folder")
+    existing = next(p for p in (target, *target.absolute().parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"cannot write {option} {path}: {existing} is a file, not a folder")
+    writable(option, path, existing)
     return target
 
 
-def check_arguments(args) -> None:
-    """Validate every number and output path of a parsed command line before any work
-    (the library validates the rest: mountings, bases, model choices)."""
+def parse_gains(items) -> dict[str, float]:
+    """``["xi=0.1", "alpha_dot=-0.5,v=1"]`` to {state: K}: each state once, a known state
+    (the closest named otherwise), each gain a number in the range of --k-min/--k-max."""
+    from ..model.system import FULL_STATE_NAMES
+    low, high, kind = ARGUMENT_RANGES["k_min"]
+    gains: dict[str, float] = {}
+    for item in (i for s in items for i in s.split(",")):
+        name, sep, value = (part.strip() for part in item.partition("="))
+        if not sep:
+            raise ValueError(f"--flap-feedback must be STATE=GAIN, got {item!r}")
+        if name not in FULL_STATE_NAMES:
+            raise ValueError("--flap-feedback: " + closest(name, FULL_STATE_NAMES,
+                                                           "feedback state"))
+        if name in gains:
+            raise ValueError(f"--flap-feedback gives {name} twice ({gains[name]:g} and "
+                             f"{value}): the loop sums one gain per state, give it once")
+        try:
+            gains[name] = float(value)
+        except ValueError:
+            raise ValueError(f"--flap-feedback: gain of {name} must be a number, "
+                             f"got {value!r}") from None
+        check_number(f"flap-feedback gain of {name}", gains[name], low, high, kind)
+    return gains
+
+
+def _mounting(value: str) -> None:
+    from ..model.parameters import MOUNTINGS
+    if value not in (*MOUNTINGS, "none"):
+        raise ValueError("--mounting: " + closest(value, (*MOUNTINGS, "none"), "mounting"))
+
+
+def _basis(value) -> None:
+    from ..reduction import parse_basis
+    for spec in value if isinstance(value, list) else [value]:
+        try:
+            parse_basis(spec)
+        except ValueError as exc:
+            raise ValueError(f"--basis: {exc}") from None
+
+
+def _state(value: str) -> None:
+    from ..model.system import FULL_STATE_NAMES
+    if value not in FULL_STATE_NAMES:
+        raise ValueError("--state: " + closest(value, FULL_STATE_NAMES, "state"))
+
+
+def _not_empty(option: str, what: str):
+    def check(value: str) -> None:
+        if not str(value).strip():
+            raise ValueError(f"{option} needs {what}")
+    return check
+
+
+def _ros_name(option: str, kind: str):
+    """A check of a node name or namespace by rclpy's own validation, before rclpy uses it."""
+    def check(value: str) -> None:
+        from ..ros.startup import check_name
+        check_name(option, value, kind)
+    return check
+
+
+def _topics(value: list) -> None:
+    from ..logs.replay import topic_name
+    for pattern in value:
+        if not any(c in pattern for c in "*?["):
+            topic_name(pattern, "--topics")
+
+
+def _remaps(value: list) -> None:
+    from ..logs.replay import parse_remaps
+    parse_remaps(value)
+
+
+TEXT_CHECKS = {
+    "mounting": _mounting, "basis": _basis, "state": _state,
+    "flap_feedback": parse_gains,
+    "host": _not_empty("--host", "an address to listen on, e.g. 127.0.0.1"),
+    "dask": _not_empty("--dask", "a scheduler address, e.g. tcp://host:8786"),
+    "node": _ros_name("--node", "node"), "namespace": _ros_name("--namespace", "namespace"),
+    "topics": _topics, "remap": _remaps,
+}
+"""Every option that takes a name or text, by dest: its check (ValueError, one line)."""
+INPUT_FILES = ("log", "other")
+"""Arguments that name a log to read (the log readers judge them)."""
+
+
+def kind_of(action) -> str | None:
+    """How :func:`check_arguments` judges an option: "flag", "choice", "number", "text",
+    "output", "input", or None for an option it does not know (a defect)."""
+    if action.dest in ("help", "version"):
+        return "help"
+    if action.nargs == 0:
+        return "flag"
+    if action.choices is not None:
+        return "choice"
+    if action.dest in ARGUMENT_RANGES or action.dest == "to":
+        return "number"
+    if action.dest in TEXT_CHECKS:
+        return "text"
+    if action.dest in OUTPUT_FILES:
+        return "output"
+    if action.dest in INPUT_FILES:
+        return "input"
+    return None
+
+
+def check_arguments(args, parser=None) -> None:
+    """Validate a parsed command line before any work: what each option given needs
+    (``parser``'s declarations, :func:`.parser.check_rules`), every number, every name
+    and text given, and, last, every output path, by writing it."""
     given = vars(args)
+    if parser is not None:
+        check_rules(parser, args)
     for name, (low, high, kind) in ARGUMENT_RANGES.items():
         if given.get(name) is not None:
             check_number(OPTION_NAMES.get(name, name), given[name], low, high, kind)
@@ -123,6 +264,9 @@ def check_arguments(args) -> None:
     if given.get("to") is not None:
         low, high = CONTINUATION_RANGES[given.get("parameter", "u_star")]
         check_number("to", args.to, low, high)
+    for name in getattr(args, GIVEN, {}):
+        if name in TEXT_CHECKS and given.get(name) is not None:
+            TEXT_CHECKS[name](given[name])
     for name in OUTPUT_FILES:
         value = given.get(name)
         if value is None:
@@ -131,8 +275,6 @@ def check_arguments(args) -> None:
             output_folder("--" + name, value)
         else:
             output_file("--" + name, value, image=name == "plot")
-    if given.get("dask") is not None and not str(args.dask).strip():
-        raise ValueError("--dask needs a scheduler address, e.g. tcp://host:8786")
 
 
 def add_json(parser) -> None:
@@ -141,14 +283,16 @@ def add_json(parser) -> None:
 
 
 def add_case_arguments(parser, *, many_u: bool = False, u_default: float | None = 7.0,
-                       mounting_default: str = "plunge") -> None:
-    """--u-star, --mounting, --chi, --r (ranges: :func:`check_arguments`)."""
+                       mounting_default: str = "plunge", u_unused: str | None = None) -> None:
+    """--u-star, --mounting, --chi, --r (ranges: :func:`check_arguments`); ``u_unused``:
+    why --u-star has no effect on this command (it is refused, with that reason)."""
     if many_u:
         parser.add_argument("--u-star", type=float, nargs="+", default=[u_default],
                             metavar="U", help="reduced velocity U* (one or more)")
     else:
         parser.add_argument("--u-star", type=float, default=u_default, metavar="U",
-                            help="reduced velocity U* = U/(b omega_alpha)")
+                            unused=u_unused, help="reduced velocity U* = U/(b omega_alpha)"
+                            + (f" (not used here: {u_unused})" if u_unused else ""))
     parser.add_argument("--mounting", default=mounting_default,
                         help="plunge | pitch | flap | none (14-state baseline)")
     parser.add_argument("--chi", type=float, default=0.2, help="coupling chi >= 0")
@@ -166,23 +310,28 @@ def add_u_range_arguments(parser, u_max: float) -> None:
     parser.add_argument("--u-max", type=float, default=u_max, help="highest U* scanned")
 
 
-def add_basis_arguments(parser, *, basis: bool = True) -> None:
-    """The NROM's --u-ref and (with ``basis``) --basis, defaults of the node's table."""
+def add_basis_arguments(parser, *, basis: bool = True, needs=()) -> None:
+    """The NROM's --u-ref and (with ``basis``) --basis, defaults of the node's table;
+    ``needs``: what they need to act (:class:`.parser.Needs`)."""
     if basis:
-        parser.add_argument("--basis", default=BY_NAME["basis"].default,
+        parser.add_argument("--basis", default=BY_NAME["basis"].default, needs=needs,
                             help="NROM basis: comma list of critical, second, flap, "
                                  "electrical, full")
-    parser.add_argument("--u-ref", type=float, default=BY_NAME["u_ref"].default,
+    parser.add_argument("--u-ref", type=float, default=BY_NAME["u_ref"].default, needs=needs,
                         help="NROM construction point U*_ref")
 
 
+NROM = Needs("--model", ("nrom",))
+"""What the NROM's options need where --model chooses the model."""
+
+
 def add_model_arguments(parser) -> None:
-    """--model nfom | nrom and the NROM's --treatment, --basis, --u-ref."""
+    """--model nfom | nrom and the NROM's --treatment, --basis, --u-ref (with --model nrom)."""
     parser.add_argument("--model", choices=("nfom", "nrom"), default="nfom")
     treatment = BY_NAME["treatment"]
     parser.add_argument("--treatment", choices=treatment.listed, default=treatment.default,
-                        help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
-    add_basis_arguments(parser)
+                        needs=NROM, help="NROM velocity treatment, Eq. (areproj) or Eq. (aexp)")
+    add_basis_arguments(parser, needs=NROM)
 
 
 def system_from(args, u_star: float, harvester, model: str | None = None):

@@ -3,13 +3,13 @@
 Every module in :mod:`harvester_sim.cli.commands` defines ``register(subparsers)``,
 adding its sub-commands with ``set_defaults(func=...)``; this module discovers them, so
 a new command is one new file. Commands import heavy dependencies inside ``func``, which
-keeps ``harvester-sim --help`` fast. Every number and output path is checked
-(:func:`.common.check_arguments`) before a command starts; bad input is one line on
-stderr and exit status 2, a missing optional package or a failing disk one line and 1.
+keeps ``harvester-sim --help`` fast. Every option is checked (:func:`.common.check_arguments`:
+what it needs, its range or name, output paths by writing them) before a command starts;
+bad input is one line on stderr and exit status 2, a missing optional package or a failing
+disk one line and 1.
 """
 from __future__ import annotations
 
-import argparse
 import importlib
 import pkgutil
 import sys
@@ -17,21 +17,16 @@ import sys
 from .. import __version__
 from . import commands
 from .common import check_arguments
+from .parser import Parser
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit status 2, no usage dump)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="harvester-sim",
+def build_parser() -> Parser:
+    """The parser of every sub-command (``commands`` maps each name to its parser)."""
+    parser = Parser(prog="harvester-sim",
                      description="Piezoelectric harvester on a pitch-plunge-flap aerofoil: "
                                  "NFOM/NROM analyses, the live ROS 2 node and its logs.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_commands(dest="command", metavar="COMMAND")
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         importlib.import_module(f"{commands.__name__}.{info.name}").register(sub)
@@ -41,11 +36,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
+    command = parser.commands[args.command]
     if extra and not getattr(args, "accepts_extra", False):
-        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        close = command.closest_option(extra[0]) if extra[0].startswith("-") else None
+        parser.error(f"unrecognized arguments: {' '.join(extra)}"
+                     + (f" (closest option: {close})" if close else ""))
     args.extra = extra
     try:
-        check_arguments(args)
+        check_arguments(args, command)
         return int(args.func(args) or 0)
     except ValueError as exc:
         print(f"harvester-sim {args.command}: error: {exc}", file=sys.stderr)

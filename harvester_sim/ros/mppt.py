@@ -30,7 +30,7 @@ from std_msgs.msg import Float64
 from . import messages
 from .parameters import Spec, declare, integers_as_doubles, refusal
 from .perturb_observe import Estimate, Tracker
-from .startup import resolve, run
+from .startup import quiet, resolve, run
 
 PARAMETERS = (
     Spec("target", "harvester_sim", "node name of the harvester whose r is tracked; a "
@@ -59,7 +59,11 @@ class MpptNode(Node):
     """Node ``harvester_mppt``: perturb-and-observe on the target's r."""
 
     def __init__(self, **kwargs):
-        super().__init__("harvester_mppt", **kwargs)
+        # every override becomes a parameter first, so that a key naming none of this
+        # node's parameters is refused by name (parameters.declare)
+        with quiet("harvester_mppt"):
+            super().__init__("harvester_mppt", automatically_declare_parameters_from_overrides=True,
+                             **kwargs)
         self.values = self._declare_parameters()
         target = self.values["target"]
         self.target = resolve(self, target, f"target {target!r} is not a valid node name")

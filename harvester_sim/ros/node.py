@@ -17,7 +17,6 @@ once with its traceback and reported on /diagnostics; the node stays up, ~/reset
 """
 from __future__ import annotations
 
-import difflib
 import math
 import signal
 import sys
@@ -45,7 +44,8 @@ from .commands import Command
 from .live import LiveMarch
 from .markers import SectionMarkers, model_offsets
 from .pacing import Pacer, PieceCost
-from .parameters import PARAMETERS, check, defaults, descriptor, doubles, integers_as_doubles
+from .parameters import (PARAMETERS, check, check_overrides, defaults, descriptor, doubles,
+                         integers_as_doubles)
 from .sampling import Sampler
 from .startup import STARTUP_ERRORS, init, one_line, quiet
 
@@ -65,8 +65,6 @@ INPUT_LIMITS = {"gust": "max_gust", "flap_moment": "max_flap_moment"}
 """The parameter that limits each command input."""
 SERVICE_QOS = QoSProfile(depth=1000)  # a burst of requests is queued, not dropped (as rclpy's
                                       # parameter services)
-ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
-"""Parameters rclpy itself declares on every node (TimeSource, TypeDescriptionService)."""
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
           ("joint_states", messages.JointState), ("state", messages.JointState),
           ("lco", messages.DiagnosticStatus))
@@ -122,14 +120,7 @@ class HarvesterNode(Node):
         """Declare the table's parameters with their descriptors; an override addressed to
         this node (``-p``, ``--params-file``) sets the value, an integer for a double is the
         double it means, and a key that names no parameter of the node is refused."""
-        known = {spec.name for spec in PARAMETERS} | set(ROS_PARAMETERS)
-        unknown = [name for name in self.get_parameters_by_prefix("") if name not in known]
-        if unknown:
-            raise ValueError(unknown_parameters(unknown))
-        for name in ROS_PARAMETERS:         # rclpy's own: booleans
-            value = self.get_parameter(name).value
-            if not isinstance(value, bool):
-                raise ValueError(f"parameter {name} must be true or false, got {value!r}")
+        check_overrides(self, PARAMETERS)
         values = defaults()
         for spec in PARAMETERS:
             if self.has_parameter(spec.name):        # overridden: declared by its value's type
@@ -542,17 +533,6 @@ def _failed_response(request, response, message: str):
     response.success = False
     response.message = message
     return response
-
-
-def unknown_parameters(names: list[str]) -> str:
-    """One line naming each unknown key and the closest parameter of the node."""
-    known = [spec.name for spec in PARAMETERS]
-    parts = []
-    for name in names:
-        close = difflib.get_close_matches(name, known, n=1, cutoff=0.0)
-        parts.append(f"{name!r} (closest: {close[0]})" if close else repr(name))
-    return (f"unknown parameter{'s' if len(names) > 1 else ''} {', '.join(parts)}; "
-            f"the parameters are {', '.join(known)}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -7,6 +7,7 @@ or None; rclpy adds its own type and range checks before the node's callback run
 """
 from __future__ import annotations
 
+import difflib
 import math
 import time
 from dataclasses import dataclass
@@ -53,6 +54,8 @@ class Spec:
                 return f"{self.name} must be a double, got {type(value).__name__} {value!r}"
             if not math.isfinite(value):
                 return f"{self.name} must be finite, got {value!r}"
+            if value == 0 and math.copysign(1.0, value) < 0:
+                return f"{self.name} is a signed zero (-0.0), whose sign means nothing: write 0.0"
             if not self.low <= value <= self.high:
                 return f"{self.name} must lie in [{self.low:g}, {self.high:g}], got {value!r}"
         elif not isinstance(value, kind):
@@ -181,14 +184,51 @@ def refusal(changes: dict, by_name: dict) -> str | None:
     return None
 
 
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+"""Parameters rclpy itself declares on every node (TimeSource, TypeDescriptionService)."""
+
+
+def unknown_parameters(names, specs) -> str:
+    """One line naming each unknown key and the closest parameter of ``specs``."""
+    known = [spec.name for spec in specs]
+    parts = []
+    for name in names:
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.0)
+        parts.append(f"{name!r} (closest: {close[0]})" if close else repr(name))
+    return (f"unknown parameter{'s' if len(names) > 1 else ''} {', '.join(parts)}; "
+            f"the parameters are {', '.join(known)}")
+
+
+def check_overrides(node, specs) -> None:
+    """Refuse (ValueError, one line) an override addressed to ``node`` (``-p``,
+    ``--params-file``) that names none of its parameters, or a non-boolean for rclpy's own.
+
+    ``node`` was made with ``automatically_declare_parameters_from_overrides``, so every
+    override is a declared parameter by now, each nameable by its key.
+    """
+    known = {spec.name for spec in specs} | set(ROS_PARAMETERS)
+    unknown = [name for name in node.get_parameters_by_prefix("") if name not in known]
+    if unknown:
+        raise ValueError(unknown_parameters(unknown, specs))
+    for name in ROS_PARAMETERS:
+        value = node.get_parameter(name).value if node.has_parameter(name) else False
+        if not isinstance(value, bool):
+            raise ValueError(f"parameter {name} must be true or false, got {value!r}")
+
+
 def declare(node, specs) -> dict:
     """Declare each of ``specs`` on ``node`` with its descriptor (a ``-p`` or parameters
-    file override sets the value); {name: value}. An override of the wrong type, out of
-    range or refused by :meth:`Spec.check` is a ValueError with the reason."""
+    file override sets the value); {name: value}. ``node`` was made with
+    ``automatically_declare_parameters_from_overrides`` (:func:`check_overrides` refuses an
+    unknown key first). An override of the wrong type, out of range or refused by
+    :meth:`Spec.check` is a ValueError with the reason."""
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
+    check_overrides(node, specs)
     values = {}
     for spec in specs:
+        if node.has_parameter(spec.name):       # declared from its override: again, typed
+            node.undeclare_parameter(spec.name)
         try:
             node.declare_parameter(spec.name, spec.default, descriptor(spec))
         except InvalidParameterTypeException as exc:

@@ -2,20 +2,25 @@
 on one state that raises the closed-loop flutter speed most within an actuator bound)."""
 from __future__ import annotations
 
-from ..common import add_case_arguments, add_json, add_u_range_arguments, emit, harvester_from
+from ..common import (add_case_arguments, add_json, add_u_range_arguments, emit,
+                      harvester_from, parse_gains)
+from ..parser import Needs
 
 DEFAULT_SAMPLE_RATE = 50.0  # the node's sample_rate, per simulated second
 
 
-def add_loop_arguments(parser) -> None:
-    """--sample-rate, --delay, --omega-alpha: how the loop is closed."""
-    parser.add_argument("--sample-rate", type=float, default=None, metavar="HZ",
+def add_loop_arguments(parser, needs: tuple = ()) -> None:
+    """--sample-rate, --delay, --omega-alpha: how the loop is closed; ``needs``: what they
+    need to act (:class:`.parser.Needs`)."""
+    parser.add_argument("--sample-rate", type=float, default=None, metavar="HZ", needs=needs,
                         help="sampled loop: samples per simulated second, command held between "
                              "(default: continuous feedback)")
     parser.add_argument("--delay", type=float, nargs="?", const=1.0, default=0.0, metavar="D",
+                        needs=needs,
                         help="latency of the sampled loop in samples, 0..1 (alone: one sample); "
                              f"implies --sample-rate {DEFAULT_SAMPLE_RATE:g} if none is given")
     parser.add_argument("--omega-alpha", type=float, default=10.0,
+                        needs=(*needs, Needs("--sample-rate", alternative="--delay")),
                         help="pitch frequency [rad/s] mapping tau to seconds (tau = U* omega_alpha t)")
 
 
@@ -24,7 +29,7 @@ def add_flap_feedback_arguments(parser) -> None:
                         help="static feedback u_delta = -sum K y on the flap hinge moment, y any "
                              "state (xi, alpha, delta, xi_dot, alpha_dot, ..., v): prints the "
                              "closed-loop flutter speed beside the open-loop one")
-    add_loop_arguments(parser)
+    add_loop_arguments(parser, needs=(Needs("--flap-feedback"),))
 
 
 def _law(args, gains):
@@ -39,7 +44,6 @@ def feedback_from(args):
     """The FlapFeedback of --flap-feedback and the loop options, or None without it."""
     if args.flap_feedback is None:
         return None
-    from ...linear.closed_loop import parse_gains
     return _law(args, parse_gains(args.flap_feedback))
 
 
@@ -86,12 +90,13 @@ def register(sub) -> None:
     p = sub.add_parser("flap-gain",
                        help="gain on one state that maximises the closed-loop flutter speed "
                             "within a flap-moment bound")
-    add_case_arguments(p, u_default=None)
+    add_case_arguments(p, u_default=None, u_unused="the U* range scanned is --u-min to "
+                       "--u-max, the limit cycle's U* --lco-u-star")
     p.add_argument("--state", required=True, help="fed-back state (xi, alpha, alpha_dot, ...)")
     p.add_argument("--max-flap-moment", type=float, default=None,
                    help="bound on |u_delta| at the open-loop limit cycle of --lco-u-star "
                         "(sets the gain range)")
-    p.add_argument("--lco-u-star", type=float, default=7.0,
+    p.add_argument("--lco-u-star", type=float, default=7.0, needs=Needs("--max-flap-moment"),
                    help="U* of the open-loop limit cycle whose amplitude of STATE sets the bound")
     p.add_argument("--k-min", type=float, default=None, help="lowest gain (default -bound)")
     p.add_argument("--k-max", type=float, default=None, help="highest gain (default +bound)")

@@ -4,20 +4,23 @@ from __future__ import annotations
 
 from ..common import (add_case_arguments, add_json, add_model_arguments, emit, harvester_from,
                       system_from)
+from ..parser import Needs
 
 HISTORY_KEYS = ("tau", "w_g", "xi", "alpha_deg", "delta_deg", "v", "power")
 
 
-def add_turbulence_arguments(parser, *, gusts=("dryden",)) -> None:
-    """--gust, --intensity, --length-scale, --seed (the Dryden turbulence)."""
+def add_turbulence_arguments(parser, *, gusts=("dryden",), needs: Needs) -> None:
+    """--gust, --intensity, --length-scale, --seed (the Dryden turbulence, which acts with
+    ``needs``)."""
     parser.add_argument("--gust", choices=gusts, default=None,
                         help="gust input" + (": " + " | ".join(gusts) if len(gusts) > 1 else
                                              " (the limit cycle in turbulence)"))
-    parser.add_argument("--intensity", type=float, default=0.01,
+    parser.add_argument("--intensity", type=float, default=0.01, needs=needs,
                         help="Dryden turbulence intensity sigma_w / U")
-    parser.add_argument("--length-scale", type=float, default=10.0,
+    parser.add_argument("--length-scale", type=float, default=10.0, needs=needs,
                         help="Dryden length scale L_w / b (per unit semi-chord)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the turbulence (reproducible)")
+    parser.add_argument("--seed", type=int, default=0, needs=needs,
+                        help="seed of the turbulence (reproducible)")
 
 
 def register(sub) -> None:
@@ -25,11 +28,13 @@ def register(sub) -> None:
                        help="linear response below flutter to a step, sine or Dryden gust")
     add_case_arguments(p, u_default=6.0)
     add_model_arguments(p)
-    add_turbulence_arguments(p, gusts=("step", "sine", "dryden"))
+    add_turbulence_arguments(p, gusts=("step", "sine", "dryden"),
+                             needs=Needs("--gust", ("dryden",)))
     p.set_defaults(gust="step")
-    p.add_argument("--amplitude", type=float, default=0.01,
+    p.add_argument("--amplitude", type=float, default=0.01, needs=Needs("--gust", ("step", "sine")),
                    help="step or sine gust w_g = (vertical gust velocity)/U")
-    p.add_argument("--k", type=float, default=0.1, help="reduced frequency of the sine gust")
+    p.add_argument("--k", type=float, default=0.1, needs=Needs("--gust", ("sine",)),
+                   help="reduced frequency of the sine gust")
     p.add_argument("--method", choices=("linear", "march"), default="linear",
                    help="linear: exact march of the linear plant; march: the NFOM/NROM Heun march")
     p.add_argument("--duration", type=float, default=None,
@@ -167,12 +172,15 @@ def _turbulence_text(title: str, r: dict) -> str:
 
 
 def add_turbulent_lco_arguments(parser) -> None:
-    """The options of ``lco --gust dryden`` (--dt is the march's own)."""
-    add_turbulence_arguments(parser)
-    parser.add_argument("--duration", type=float, default=20000.0,
+    """The options of ``lco --gust dryden``, each acting only with --gust (--dt is the
+    march's own)."""
+    gust = Needs("--gust")
+    add_turbulence_arguments(parser, needs=gust)
+    parser.add_argument("--duration", type=float, default=20000.0, needs=gust,
                         help="with --gust: tau over which the power statistics are taken")
-    parser.add_argument("--settle", type=float, default=3000.0,
+    parser.add_argument("--settle", type=float, default=3000.0, needs=gust,
                         help="with --gust: tau of growth onto the cycle before the statistics")
-    parser.add_argument("--bins", type=int, default=20, help="with --gust: histogram bins")
-    parser.add_argument("--plot", default=None, metavar="PNG",
+    parser.add_argument("--bins", type=int, default=20, needs=gust,
+                        help="with --gust: histogram bins")
+    parser.add_argument("--plot", default=None, metavar="PNG", needs=gust,
                         help="with --gust: power histogram and voltage history")

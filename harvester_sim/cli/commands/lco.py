@@ -13,18 +13,25 @@ import re
 
 from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
                       harvester_from, system_from)
+from ..parser import Needs
 from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
 
-def add_march_arguments(parser) -> None:
-    """The thresholds of the block march (paper Section 4), all with the paper's defaults."""
-    parser.add_argument("--dt", type=float, default=0.05, help="Heun step in tau")
-    parser.add_argument("--block-steps", type=int, default=20000, help="steps per block")
-    parser.add_argument("--tol", type=float, default=1e-3,
+def add_march_arguments(parser, step_needs: tuple = (), block_needs: tuple = ()) -> None:
+    """The thresholds of the block march (paper Section 4), all with the paper's defaults;
+    ``step_needs`` what --dt needs to act, ``block_needs`` what the block thresholds need
+    (:class:`.parser.Needs`)."""
+    parser.add_argument("--dt", type=float, default=0.05, needs=step_needs,
+                        help="Heun step in tau")
+    parser.add_argument("--block-steps", type=int, default=20000, needs=block_needs,
+                        help="steps per block")
+    parser.add_argument("--tol", type=float, default=1e-3, needs=block_needs,
                         help="relative change of the block max |alpha| for convergence")
-    parser.add_argument("--max-blocks", type=int, default=40, help="cap on the blocks")
-    parser.add_argument("--floor", type=float, default=1e-9, help="decay floor on |alpha|")
-    parser.add_argument("--strict-paper", action="store_true",
+    parser.add_argument("--max-blocks", type=int, default=40, needs=block_needs,
+                        help="cap on the blocks")
+    parser.add_argument("--floor", type=float, default=1e-9, needs=block_needs,
+                        help="decay floor on |alpha|")
+    parser.add_argument("--strict-paper", action="store_true", needs=block_needs,
                         help="Heun at exactly --dt, as the paper marched: refuse (exit 2) where "
                              "--dt is outside Heun's stability region instead of sub-stepping")
 
@@ -39,9 +46,12 @@ def register(sub) -> None:
     add_case_arguments(p, many_u=True)
     add_model_arguments(p)
     p.add_argument("--compare", action="store_true",
+                   needs=(Needs("--model", ("nrom",)), Needs("--gust", without=True)),
                    help="add the NROM errors in per cent against the NFOM (needs --model nrom)")
     p.add_argument("--method", choices=("march", "shooting"), default="march")
-    add_march_arguments(p)
+    march = Needs("--method", ("march",))
+    add_march_arguments(p, step_needs=(march,),
+                        block_needs=(march, Needs("--gust", without=True)))
     add_turbulent_lco_arguments(p)  # --gust dryden: the cycle in turbulence (commands/gust.py)
     add_json(p)
     p.set_defaults(func=run_lco)

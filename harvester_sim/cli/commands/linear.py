@@ -15,7 +15,7 @@ def register(sub) -> None:
     p.set_defaults(func=run_modes)
 
     p = sub.add_parser("flutter", help="linear flutter boundary U*_F and frequency")
-    add_case_arguments(p, u_default=None)
+    add_case_arguments(p, u_default=None, u_unused="it scans U* from --u-min to --u-max")
     add_u_range_arguments(p, u_max=10.0)
     add_flap_feedback_arguments(p)
     add_json(p)

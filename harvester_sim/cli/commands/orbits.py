@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from ..common import (Progress, add_case_arguments, add_json, add_model_arguments, emit,
                       harvester_from, system_from)
+from ..parser import Needs
 
 PARAMETERS = ("u_star", "r", "chi")
 
@@ -18,7 +19,7 @@ def register(sub) -> None:
     add_model_arguments(p)
     p.add_argument("--max-step", type=float, default=0.05,
                    help="largest parameter change between branch points")
-    p.add_argument("--no-switch", action="store_true",
+    p.add_argument("--no-switch", action="store_true", needs=Needs("--parameter", ("u_star",)),
                    help="do not follow the branches born at bifurcations")
     p.add_argument("--plot", metavar="PNG", help="amplitude against the parameter")
     add_json(p)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ..common import Progress, add_json, emit
+from ..parser import Needs
 from .lco import add_march_arguments, march_options
 
 
@@ -16,7 +17,7 @@ def register(sub) -> None:
                    help="load grid (default: r = 10^(k/4), k = -4..8)")
     p.add_argument("--out", metavar="CSV", help="write the cells (with status) to a CSV file")
     p.add_argument("--plot", metavar="PNG", help="write the map (masked cells grey)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=int, default=None, needs=Needs("--dask", without=True),
                    help="local worker processes (default: one per CPU; 1 = this process)")
     p.add_argument("--dask", metavar="ADDRESS",
                    help="run the cells on an existing Dask cluster, e.g. tcp://host:8786")
