@@ -122,6 +122,17 @@ class Log:
         return out
 
 
+def yaml_error(path, exc) -> str:
+    """One line for a YAML parser's error ``exc`` in ``path``: the file, the line and
+    column (1-based) of the problem, and the problem (the parser's own message spans
+    several lines, with a picture of the context)."""
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    where = f", line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    problem = getattr(exc, "problem", None) or str(exc).strip().splitlines()[0]
+    context = getattr(exc, "context", None)
+    return f"{path}{where}: broken YAML: {problem}" + (f" ({context})" if context else "")
+
+
 def resolve(path) -> Path:
     """The MCAP file ``path`` names: itself, or the one storage file of a bag folder
     (from its metadata.yaml, else its ``<name>_<n>.mcap`` file). ValueError (one line)."""
@@ -134,9 +145,17 @@ def resolve(path) -> Path:
         import yaml
         try:
             info = yaml.safe_load(meta.read_text(encoding="utf-8"))
+        except yaml.YAMLError as exc:
+            raise ValueError(yaml_error(meta, exc)) from None
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"cannot read {meta}: {getattr(exc, 'strerror', None) or exc}") \
+                from None
+        try:
             names = list(info["rosbag2_bagfile_information"]["relative_file_paths"])
-        except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError) as exc:
-            raise ValueError(f"{meta}: not a rosbag2 metadata file ({exc})") from None
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"{meta}: not a rosbag2 metadata file (no "
+                             f"rosbag2_bagfile_information.relative_file_paths: "
+                             f"{type(exc).__name__} {exc})") from None
     if not names:
         names = sorted((p.name for p in path.iterdir() if _BAG_FILE.match(p.name)),
                        key=lambda n: int(_BAG_FILE.match(n).group(1)))

@@ -109,16 +109,20 @@ def resimulate(log, progress=None) -> dict:
 
     Returns {"max_abs_diff" (over every logged state of every model), "models": {model:
     {"samples", "compared", "unmatched", "max_abs_diff", "worst_tau"}}, "steps",
-    "records", "parameter_changes", "resets"}. ValueError for a log without the records
+    "records", "parameter_changes", "resets"}. ValueError for a log without the records or the case record
     (a node that logged no inputs) or one the march cannot follow.
     """
     from ..ros.live import LiveMarch
-    from ..ros.parameters import defaults
+    from ..ros.parameters import MODEL_KEYS, defaults
 
     if INPUTS_TOPIC not in log.topic_channels():
         raise ValueError(f"{log.path}: no {INPUTS_TOPIC} topic: the node that wrote this log "
                          "did not record its inputs and sub-steps, so it cannot be "
                          "re-simulated exactly")
+    missing = [key for key in MODEL_KEYS if key not in log.config]
+    if missing:     # a default in its place would march another case and report a mismatch
+        raise ValueError(f"{log.path}: the log's case record lacks {', '.join(missing)} (the "
+                         "configuration the node marched), so it cannot be re-simulated")
     config = {**defaults(), **log.config}
     march = LiveMarch(config)
     march.records = []

@@ -144,7 +144,7 @@ def resolve(node, name: str, what: str) -> str:
         full = expand_topic_name(name, node.get_name(), node.get_namespace())
         validate_full_topic_name(full)
     except (InvalidTopicNameException, ValueError) as exc:
-        raise ValueError(f"{what}: {exc}") from None
+        raise ValueError(f"{what}: {one_line(exc)}") from None
     return full
 
 
