@@ -17,8 +17,10 @@ from pathlib import Path
 
 import pytest
 
+import harvester_sim.cli.main as cli_main
 from harvester_sim.cli.main import main
 
+from _option_table import UNWRITABLE, rows
 from _runlog import write_run_log
 
 TOO_BIG, TOO_SMALL = "1e308", "1e-300"
@@ -60,7 +62,20 @@ def files(tmp_path_factory):
     (base / "afile").write_text("")
     bad_yaml = base / "bad.yaml"
     bad_yaml.write_text("harvester_sim:\n  ros__parameters:\n    u_star: [\n")
-    return {"good": good, "empty_states": empty_states, "garbage": garbage,
+    bad_bag = base / "bad_bag"                 # a bag folder whose metadata.yaml is broken
+    bad_bag.mkdir()
+    (bad_bag / "metadata.yaml").write_text("rosbag2_bagfile_information:\n"
+                                           "  relative_file_paths: [\n  - a\n")
+    (bad_bag / "bad_bag_0.mcap").write_bytes(good.read_bytes())
+    no_case = base / "no_case.mcap"            # inputs recorded, the case record not
+    with McapLogger(no_case, {"model": "nfom"}) as log:
+        log.write("/inputs", JointState(), 0)
+        log.write("/state", JointState(), 0)
+    empty_params, flat_params = base / "empty.yaml", base / "flat.yaml"
+    empty_params.write_text("")
+    flat_params.write_text("just a string\n")
+    return {"bad_bag": bad_bag, "no_case": no_case, "empty_params": empty_params,
+            "flat_params": flat_params,"good": good, "empty_states": empty_states, "garbage": garbage,
             "voltage": voltage, "noise": noise, "text": text, "split": split,
             "nolog": base / "nolog", "afile": base / "afile", "dir": base,
             "missing": base / "missing.mcap", "bad_yaml": bad_yaml,
@@ -190,6 +205,39 @@ CLI_CASES = [
     # view (refused before it starts a server)
     ("view --port 70000", "--port"), ("view --host ''", "--host"), ("view bogus", "--ros-args"),
     ("nosuchcommand", "invalid choice"),
+    # issue 24, one row per class at least. An option accepted and silently ignored:
+    ("flutter --sample-rate 50", "without --flap-feedback"),
+    ("flutter --delay 0.5", "without --flap-feedback"),
+    ("flutter --flap-feedback xi=1 --omega-alpha 5", "without --sample-rate or --delay"),
+    ("flutter --u-star 7", "no effect on flutter"), ("lco --intensity 0.02", "without --gust"),
+    ("lco --method shooting --tol 1e-4", "without --method march"),
+    ("lco --gust dryden --max-blocks 3", "with --gust"), ("lco --basis flap", "--model nrom"),
+    ("gust-response --k 0.2", "--gust sine"), ("gust-response --seed 3", "--gust dryden"),
+    ("power-map --workers 2 --dask tcp://127.0.0.1:1", "with --dask"),
+    ("branch-lco --parameter r --to 2 --no-switch", "--parameter u_star"),
+    ("flap-gain --state xi --k-min -1 --k-max 1 --lco-u-star 8", "--max-flap-moment"),
+    # repeated, unbounded or signed-zero values, unknown names (the closest named)
+    ("flutter --flap-feedback xi=0.1 xi=0.2", "xi twice"),
+    ("flutter --flap-feedback xi=1e9", "[-1000, 1000]"),
+    ("flutter --flap-feedback xi=-0", "signed zero"), ("modes --chi -0", "signed zero"),
+    ("modes --u-star 7 --u-star 8", "given twice"),
+    ("replay {good} --remap /nfom/voltage:=/a --remap /nfom/voltage:=/b", "twice"),
+    ("modes --ustar 7", "closest option: --u-star"), ("modes --mounting plnge", "closest: plunge"),
+    ("flutter --flap-feedback alpa=1", "closest: alpha"), ("flap-gain --state alpa", "closest: alpha"),
+    # output paths root cannot write either
+    ("compare {good} --plot /proc/x.png", "cannot write"), ("power-map --out /sys/x.csv", "cannot write"),
+    ("paper --out /proc/report", "cannot write"), ("animate {good} --out /proc/x.gif", "cannot write"),
+    ("snapshot {good} --at 1 --out /proc/f.png", "cannot write"),
+    ("gust-response --plot /proc/x.png", "cannot write"), ("branch-lco --plot /sys/x.png", "cannot write"),
+    ("lco --gust dryden --plot /proc/x.png", "cannot write"),
+    # a wrong answer where a refusal is due; names rclpy would trip on; broken metadata.yaml
+    ("resimulate {no_case}", "case record lacks"),
+    ("view --node ''", "not a valid node name"), ("view --node a/b", "not a valid node name"),
+    ("view --namespace /1a", "not a valid namespace"),
+    ("info {bad_bag}", "line 3, column 3"), ("compare {bad_bag}", "line 3, column 3"),
+    ("resimulate {bad_bag}", "line 3, column 3"), ("replay {bad_bag}", "line 3, column 3"),
+    ("snapshot {bad_bag} --at 1 --out {dir}/f.png", "line 3, column 3"),
+    ("animate {bad_bag} --out {dir}/r.gif", "line 3, column 3"),
 ]
 
 
@@ -216,6 +264,62 @@ def test_cli_bad_input_is_one_line_and_exit_2(case, word, files, capsys):
     assert word in err and "Traceback" not in err, err
     assert not any(Path(files["dir"]).glob("**/map.txt"))
     assert not any(Path(files["dir"]).glob("**/*.gif")) and not any(Path(files["dir"]).glob("f.*"))
+
+
+TABLE = rows()
+
+
+def _ran(args):
+    return 99
+
+
+@pytest.fixture(scope="module")
+def checks_only():
+    """The parser of every sub-command with each command's work replaced by ``_ran``: a row
+    accepted reaches it (exit status 99), a row refused must be refused before it."""
+    parser = cli_main.build_parser()
+    for sub in parser.commands.values():
+        sub.set_defaults(func=_ran)
+    return parser
+
+
+def test_the_table_covers_every_option_with_every_class():
+    """Every option of every sub-command is declared (no "undeclared" row) and has its
+    valid row; every value option its out-of-range, wrong-type and twice rows."""
+    undeclared = [rid for rid, _, _ in TABLE if rid.endswith(": undeclared")]
+    assert not undeclared, f"declare a range, choices or check (common.py): {undeclared}"
+    parser = cli_main.build_parser()
+    ids = {rid for rid, _, _ in TABLE}
+    for command, sub in parser.commands.items():
+        for action in sub.options:
+            if not action.option_strings or action.dest == "help":
+                continue
+            rid = f"{command} {action.option_strings[-1]}"
+            assert f"{rid} valid" in ids or f"{rid} unused" in ids, rid
+            if action.nargs != 0 and not action.unused:
+                assert f"{rid} twice" in ids, rid
+            for need in action.needs:
+                assert any(i.startswith(f"{rid} with") for i in ids), rid
+
+
+@pytest.mark.parametrize("rid, argv, word", TABLE, ids=[r for r, _, _ in TABLE])
+def test_every_option_from_the_parsers(rid, argv, word, files, checks_only, capsys, monkeypatch):
+    """The generated table (test/_option_table.py): accepted rows reach the command;
+    refused ones are one line, exit status 2, before any work and any file written."""
+    monkeypatch.setattr(cli_main, "build_parser", lambda: checks_only)
+    args = [a.format(**{k: str(v) for k, v in files.items()}) for a in argv]
+    try:
+        code = main(args)
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    if word is None:
+        assert code == 99 and err == "", err
+    else:
+        assert code == 2, f"accepted: {' '.join(args)}"
+        assert out == "" and len(err.strip().splitlines()) == 1, err
+        assert word in err and "Traceback" not in err, err
+    assert not any(Path(files["dir"]).glob("table-out*")) and not Path(UNWRITABLE).exists()
 
 
 def test_the_real_process_prints_no_traceback(files):

@@ -212,7 +212,10 @@ def _topics(value: list) -> None:
 
 def _remaps(value: list) -> None:
     from ..logs.replay import parse_remaps
-    parse_remaps(value)
+    olds = [parse_remaps([item]).popitem()[0] for item in value]
+    twice = sorted({old for old in olds if olds.count(old) > 1})
+    if twice:
+        raise ValueError(f"--remap gives {twice[0]} twice: remap each topic once")
 
 
 TEXT_CHECKS = {

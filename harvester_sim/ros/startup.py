@@ -27,7 +27,8 @@ _NOISE = re.compile(r",? at \S+\.c:\d+|\.? Error: error not set")
 def one_line(exc: BaseException) -> str:
     """The first line of an rcl/rclpy error, without C source locations."""
     lines = str(exc).strip().splitlines() or [type(exc).__name__]
-    return _NOISE.sub("", lines[0]).removeprefix("failed to initialize rcl: ")
+    return _NOISE.sub("", lines[0]).removeprefix("failed to initialize rcl: ") \
+        .removeprefix("Failed to parse ROS arguments: ")
 
 
 @contextlib.contextmanager
@@ -125,9 +126,9 @@ def init(args=None, **kwargs) -> None:
     import rclpy
 
     args = sys.argv if args is None else args
-    check_arguments(args)
     with quiet("rcl"):
         try:
+            check_arguments(args)
             rclpy.init(args=args, **kwargs)
         except RuntimeError as exc:       # rclpy's RCLError: malformed --ros-args, params file
             raise ValueError(one_line(exc)) from None
