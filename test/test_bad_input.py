@@ -367,6 +367,43 @@ def test_node_bad_configuration_is_one_line_and_exit_2(extra, word, files, ros_e
     assert not (tmp_path / "runs").exists()
 
 
+# (program, its whole command line, a word of the message): what rcl would pass over
+PROGRAM_CASES = [
+    ("sim", ["-p", "u_star:=8.0"], "after --ros-args"),
+    ("sim", ["--ros-args", "-p", "log_path:=''", "--", "extra"], "unrecognized arguments: extra"),
+    ("sim", ["--ros-args", "-p", "log_path:=''", "--params-file", "{empty_params}"], "is empty"),
+    ("sim", ["--ros-args", "-p", "log_path:=''", "--params-file", "{flat_params}"],
+     "not a mapping of node sections"),
+    ("sim", ["--ros-args", "-p", "log_path:=''", "-p", "chi:=-0.0"], "signed zero"),
+    ("mppt", ["-p", "step:=0.5"], "after --ros-args"),
+    ("mppt", ["--ros-args", "-p", "stepp:=0.5"], "closest: step"),
+    ("mppt", ["--ros-args", "--params-file", "{empty_params}"], "is empty"),
+    ("mppt", ["--ros-args", "-p", "target:=''"], "target"),
+    ("mppt", ["--ros-args", "-p", "target:=1bad"], "target"),
+    ("mppt", ["--ros-args", "-p", "use_sim_time:=maybe"], "use_sim_time"),
+    ("flap_damper", ["extra"], "unrecognized arguments: extra"),
+    ("flap_damper", ["--ros-args", "-p", "gainn:=0.3"], "closest: gain"),
+    ("flap_damper", ["--ros-args", "-p", "gain:=5000.0"], "gain"),
+    ("flap_damper", ["--ros-args", "-p", "gain:=-0.0"], "signed zero"),
+    ("flap_damper", ["--ros-args", "-p", "target:=/1a"], "target"),
+]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("program, argv, word", PROGRAM_CASES,
+                         ids=[f"{p} {' '.join(a)}" for p, a, _ in PROGRAM_CASES])
+def test_node_programs_refuse_what_rcl_would_pass_over(program, argv, word, files, ros_env,
+                                                       tmp_path):
+    args = [a.format(**{k: str(v) for k, v in files.items()}) for a in argv]
+    out = subprocess.run([str(Path(sys.prefix) / "bin" / program), *args], env=ros_env,
+                         cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = (out.stdout + out.stderr).strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{program}: error: "), lines
+    assert word in lines[0] and ".c:" not in lines[0], lines[0]
+    assert not (tmp_path / "runs").exists()
+
+
 @pytest.mark.ros
 def test_node_without_the_mcap_package_says_so_in_one_line(ros_env, tmp_path):
     """The colcon route without mcap: the default log cannot be written; one line, exit 2,
