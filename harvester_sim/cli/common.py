@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..ros.parameters import BY_NAME
-from .parser import GIVEN, Needs, check_rules, closest
+from .parser import GIVEN, Needs, check_repeats, check_rules, closest
 
 
 def _range(name: str) -> tuple[float, float]:
@@ -195,6 +195,14 @@ def _not_empty(option: str, what: str):
     return check
 
 
+def _dask(value: str) -> None:
+    from ..studies.executors import check_address
+    try:
+        check_address(value)
+    except ValueError as exc:
+        raise ValueError(f"--dask: {exc}") from None
+
+
 def _ros_name(option: str, kind: str):
     """A check of a node name or namespace by rclpy's own validation, before rclpy uses it."""
     def check(value: str) -> None:
@@ -222,7 +230,7 @@ TEXT_CHECKS = {
     "mounting": _mounting, "basis": _basis, "state": _state,
     "flap_feedback": parse_gains,
     "host": _not_empty("--host", "an address to listen on, e.g. 127.0.0.1"),
-    "dask": _not_empty("--dask", "a scheduler address, e.g. tcp://host:8786"),
+    "dask": _dask,
     "node": _ros_name("--node", "node"), "namespace": _ros_name("--namespace", "namespace"),
     "topics": _topics, "remap": _remaps,
 }
@@ -252,12 +260,11 @@ def kind_of(action) -> str | None:
 
 
 def check_arguments(args, parser=None) -> None:
-    """Validate a parsed command line before any work: what each option given needs
-    (``parser``'s declarations, :func:`.parser.check_rules`), every number, every name
-    and text given, and, last, every output path, by writing it."""
+    """Validate a parsed command line before any work: no option given twice, every
+    number, every name and text given, what each option given needs (``parser``'s declarations,
+    :func:`.parser.check_rules`), and, last, every output path, by writing it."""
     given = vars(args)
-    if parser is not None:
-        check_rules(parser, args)
+    check_repeats(args)
     for name, (low, high, kind) in ARGUMENT_RANGES.items():
         if given.get(name) is not None:
             check_number(OPTION_NAMES.get(name, name), given[name], low, high, kind)
@@ -270,6 +277,8 @@ def check_arguments(args, parser=None) -> None:
     for name in getattr(args, GIVEN, {}):
         if name in TEXT_CHECKS and given.get(name) is not None:
             TEXT_CHECKS[name](given[name])
+    if parser is not None:
+        check_rules(parser, args)
     for name in OUTPUT_FILES:
         value = given.get(name)
         if value is None:

@@ -5,9 +5,9 @@ added, what it needs to act: ``needs=`` one or more :class:`Needs` (another opti
 of its values, without which it has no effect, or with which it has none), ``unused=``
 why it never acts on this sub-command (kept so old command lines get a reason, not a
 silent pass). :func:`check_rules` enforces the declarations for the options given on the
-command line; the parser itself refuses an option given twice (argparse would keep the
-last value and drop the first) and names the closest option for an unknown one. Every
-error is one line, exit status 2.
+command line, and an option given twice (argparse would keep the last value and drop the
+first); the parser names the closest option for an unknown one. Every error is one line,
+exit status 2.
 """
 from __future__ import annotations
 
@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 GIVEN = "given_options"
 """Namespace attribute: {dest: option string} of the options on the command line."""
+TWICE = "options_given_twice"
+"""Namespace attribute: the value options given more than once."""
 
 
 @dataclass(frozen=True)
@@ -48,16 +50,15 @@ def _dest(option: str) -> str:
 
 
 def _marking(base):
-    """``base`` (an argparse action class) that records the options given and refuses a
-    value option given twice."""
+    """``base`` (an argparse action class) that records the options given, and the value
+    options given twice (:func:`check_rules` refuses them)."""
 
     class Marked(base):
         def __call__(self, parser, namespace, values, option_string=None):
             if option_string is not None:
                 given = vars(namespace).setdefault(GIVEN, {})
                 if self.dest in given and self.nargs != 0 and base is not argparse._AppendAction:
-                    parser.error(f"{self.option_strings[-1]} given twice: give it once "
-                                 "(the first value would be dropped)")
+                    vars(namespace).setdefault(TWICE, []).append(self.option_strings[-1])
                 given[self.dest] = self.option_strings[-1]
             super().__call__(parser, namespace, values, option_string)
 
@@ -107,6 +108,13 @@ class Parser(argparse.ArgumentParser):
         names = [s for action in self.options for s in action.option_strings]
         close = difflib.get_close_matches(token.partition("=")[0], names, n=1, cutoff=0.5)
         return close[0] if close else None
+
+
+def check_repeats(args) -> None:
+    """Refuse (ValueError, one line) a value option given more than once."""
+    for option in getattr(args, TWICE, ())[:1]:
+        raise ValueError(f"{option} given twice: give it once (the first value would be "
+                         "dropped)")
 
 
 def check_rules(parser: Parser, args) -> None:
