@@ -295,15 +295,17 @@ def add_json(parser) -> None:
 
 
 def add_case_arguments(parser, *, many_u: bool = False, u_default: float | None = 7.0,
-                       mounting_default: str = "plunge", u_unused: str | None = None) -> None:
+                       mounting_default: str = "plunge", u_unused: str | None = None,
+                       u_needs=()) -> None:
     """--u-star, --mounting, --chi, --r (ranges: :func:`check_arguments`); ``u_unused``:
-    why --u-star has no effect on this command (it is refused, with that reason)."""
+    why --u-star has no effect on this command (it is refused, with that reason),
+    ``u_needs`` what it needs to act (:class:`.parser.Needs`)."""
     if many_u:
         parser.add_argument("--u-star", type=float, nargs="+", default=[u_default],
                             metavar="U", help="reduced velocity U* (one or more)")
     else:
         parser.add_argument("--u-star", type=float, default=u_default, metavar="U",
-                            unused=u_unused, help="reduced velocity U* = U/(b omega_alpha)"
+                            unused=u_unused, needs=u_needs, help="reduced velocity U* = U/(b omega_alpha)"
                             + (f" (not used here: {u_unused})" if u_unused else ""))
     parser.add_argument("--mounting", default=mounting_default,
                         help="plunge | pitch | flap | none (14-state baseline)")

@@ -33,7 +33,7 @@ from std_msgs.msg import Float64
 from . import messages
 from .flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
 from .parameters import Spec, declare, integers_as_doubles, refusal
-from .startup import quiet, resolve, run
+from .startup import check_name, quiet, resolve, run
 
 DEFAULT_STATE, DEFAULT_GAIN = "xi", -0.2666
 PARAMETERS = (
@@ -75,6 +75,8 @@ class FlapDamperNode(Node):
         self.law = _law(self.values)
         self.enabled = self.values["enabled"]
         target, model = self.values["target"], self.values["model"]
+        if target:
+            check_name("target", target, "namespace")      # rclpy's own reason, in one line
         base = target.rstrip("/") + ("/" if target else "")        # "/" stays the root
         topics = [base + "/".join(filter(None, parts))
                   for parts in ((model, "joint_states"), ("flap_moment",))]

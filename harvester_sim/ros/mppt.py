@@ -30,7 +30,7 @@ from std_msgs.msg import Float64
 from . import messages
 from .parameters import Spec, declare, integers_as_doubles, refusal
 from .perturb_observe import Estimate, Tracker
-from .startup import quiet, resolve, run
+from .startup import check_name, quiet, resolve, run
 
 PARAMETERS = (
     Spec("target", "harvester_sim", "node name of the harvester whose r is tracked; a "
@@ -66,6 +66,10 @@ class MpptNode(Node):
                              **kwargs)
         self.values = self._declare_parameters()
         target = self.values["target"]
+        namespace, _, name = target.rpartition("/")
+        check_name("target", name, "node")        # rclpy's own reasons, in one line
+        if namespace:
+            check_name("target", namespace, "namespace")
         self.target = resolve(self, target, f"target {target!r} is not a valid node name")
         self.client = AsyncParameterClient(self, self.target)
         self.tracker: Tracker | None = None

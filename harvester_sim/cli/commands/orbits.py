@@ -11,7 +11,8 @@ PARAMETERS = ("u_star", "r", "chi")
 def register(sub) -> None:
     p = sub.add_parser("branch-lco", help="LCO branch from the Hopf point: shooting, "
                                           "continuation, Floquet stability, bifurcations")
-    add_case_arguments(p)
+    # a U* branch starts at the Hopf point; --u-star is the fixed U* of an r or chi branch
+    add_case_arguments(p, u_needs=Needs("--parameter", ("r", "chi")))
     p.add_argument("--to", type=float, default=8.5, help="end value of the parameter")
     p.add_argument("--parameter", choices=PARAMETERS, default="u_star",
                    help="continuation parameter (r or chi continue at fixed --u-star from "
