@@ -222,13 +222,17 @@ CLI_CASES = [
     ("flutter --flap-feedback xi=-0", "signed zero"), ("modes --chi -0", "signed zero"),
     ("modes --u-star 7 --u-star 8", "given twice"),
     ("replay {good} --remap /nfom/voltage:=/a --remap /nfom/voltage:=/b", "twice"),
-    ("modes --ustar 7", "closest option: --u-star"), ("modes --mounting plnge", "closest: plunge"),
-    ("flutter --flap-feedback alpa=1", "closest: alpha"), ("flap-gain --state alpa", "closest: alpha"),
+    ("modes --ustar 7", "closest option: --u-star"),
+    ("modes --mounting plnge", "closest: plunge"),
+    ("flutter --flap-feedback alpa=1", "closest: alpha"),
+    ("flap-gain --state alpa", "closest: alpha"),
     # output paths root cannot write either
-    ("compare {good} --plot /proc/x.png", "cannot write"), ("power-map --out /sys/x.csv", "cannot write"),
-    ("paper --out /proc/report", "cannot write"), ("animate {good} --out /proc/x.gif", "cannot write"),
+    ("compare {good} --plot /proc/x.png", "cannot write"),
+    ("power-map --out /sys/x.csv", "cannot write"), ("paper --out /proc/report", "cannot write"),
+    ("animate {good} --out /proc/x.gif", "cannot write"),
     ("snapshot {good} --at 1 --out /proc/f.png", "cannot write"),
-    ("gust-response --plot /proc/x.png", "cannot write"), ("branch-lco --plot /sys/x.png", "cannot write"),
+    ("gust-response --plot /proc/x.png", "cannot write"),
+    ("branch-lco --plot /sys/x.png", "cannot write"),
     ("lco --gust dryden --plot /proc/x.png", "cannot write"),
     # a wrong answer where a refusal is due; names rclpy would trip on; broken metadata.yaml
     ("resimulate {no_case}", "case record lacks"),
@@ -385,7 +389,7 @@ PROGRAM_CASES = [
     ("flap_damper", ["--ros-args", "-p", "gainn:=0.3"], "closest: gain"),
     ("flap_damper", ["--ros-args", "-p", "gain:=5000.0"], "gain"),
     ("flap_damper", ["--ros-args", "-p", "gain:=-0.0"], "signed zero"),
-    ("flap_damper", ["--ros-args", "-p", "target:=/1a"], "target"),
+    ("flap_damper", ["--ros-args", "-p", "target:=/1a"], "gives no valid topic"),
 ]
 
 

@@ -305,7 +305,8 @@ def add_case_arguments(parser, *, many_u: bool = False, u_default: float | None 
                             metavar="U", help="reduced velocity U* (one or more)")
     else:
         parser.add_argument("--u-star", type=float, default=u_default, metavar="U",
-                            unused=u_unused, needs=u_needs, help="reduced velocity U* = U/(b omega_alpha)"
+                            unused=u_unused, needs=u_needs,
+                            help="reduced velocity U* = U/(b omega_alpha)"
                             + (f" (not used here: {u_unused})" if u_unused else ""))
     parser.add_argument("--mounting", default=mounting_default,
                         help="plunge | pitch | flap | none (14-state baseline)")

@@ -109,8 +109,9 @@ def resimulate(log, progress=None) -> dict:
 
     Returns {"max_abs_diff" (over every logged state of every model), "models": {model:
     {"samples", "compared", "unmatched", "max_abs_diff", "worst_tau"}}, "steps",
-    "records", "parameter_changes", "resets"}. ValueError for a log without the records or the case record
-    (a node that logged no inputs) or one the march cannot follow.
+    "records", "parameter_changes", "resets"}. ValueError for a log without the records
+    (a node that logged no inputs) or without the case record (the configuration the node
+    marched), or one the march cannot follow.
     """
     from ..ros.live import LiveMarch
     from ..ros.parameters import MODEL_KEYS, defaults

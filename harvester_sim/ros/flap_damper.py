@@ -33,7 +33,7 @@ from std_msgs.msg import Float64
 from . import messages
 from .flap_law import FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw
 from .parameters import Spec, declare, integers_as_doubles, refusal
-from .startup import check_name, quiet, resolve, run
+from .startup import quiet, resolve, run
 
 DEFAULT_STATE, DEFAULT_GAIN = "xi", -0.2666
 PARAMETERS = (
@@ -69,14 +69,12 @@ class FlapDamperNode(Node):
         # every override becomes a parameter first, so that a key naming none of this
         # node's parameters is refused by name (parameters.declare)
         with quiet("harvester_flap_damper"):
-            super().__init__("harvester_flap_damper", automatically_declare_parameters_from_overrides=True,
-                             **kwargs)
+            super().__init__("harvester_flap_damper",
+                             automatically_declare_parameters_from_overrides=True, **kwargs)
         self.values = self._declare_parameters()
         self.law = _law(self.values)
         self.enabled = self.values["enabled"]
         target, model = self.values["target"], self.values["model"]
-        if target:
-            check_name("target", target, "namespace")      # rclpy's own reason, in one line
         base = target.rstrip("/") + ("/" if target else "")        # "/" stays the root
         topics = [base + "/".join(filter(None, parts))
                   for parts in ((model, "joint_states"), ("flap_moment",))]

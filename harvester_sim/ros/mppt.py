@@ -62,8 +62,8 @@ class MpptNode(Node):
         # every override becomes a parameter first, so that a key naming none of this
         # node's parameters is refused by name (parameters.declare)
         with quiet("harvester_mppt"):
-            super().__init__("harvester_mppt", automatically_declare_parameters_from_overrides=True,
-                             **kwargs)
+            super().__init__("harvester_mppt",
+                             automatically_declare_parameters_from_overrides=True, **kwargs)
         self.values = self._declare_parameters()
         target = self.values["target"]
         namespace, _, name = target.rpartition("/")
