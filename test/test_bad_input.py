@@ -223,7 +223,8 @@ CLI_CASES = [
     ("modes --u-star 7 --u-star 8", "given twice"),
     ("replay {good} --remap /nfom/voltage:=/a --remap /nfom/voltage:=/b", "twice"),
     ("modes --ustar 7", "closest option: --u-star"),
-    ("modes --mounting plnge", "closest: plunge"),
+    ("modes --mounting plnge", "closest: plunge"), ("flutte", "closest: flutter"),
+    ("lco --model nrm", "closest: nrom"), ("basis-table --basis critical,secnd", "closest: second"),
     ("flutter --flap-feedback alpa=1", "closest: alpha"),
     ("flap-gain --state alpa", "closest: alpha"),
     # output paths root cannot write either

@@ -175,7 +175,11 @@ def _mounting(value: str) -> None:
 
 def _basis(value) -> None:
     from ..reduction import parse_basis
+    from ..reduction.basis import MODE_SETS
     for spec in value if isinstance(value, list) else [value]:
+        for name in (n.strip() for n in spec.split(",")):
+            if name and name not in MODE_SETS:
+                raise ValueError(f"--basis {spec!r}: " + closest(name, MODE_SETS, "mode set"))
         try:
             parse_basis(spec)
         except ValueError as exc:

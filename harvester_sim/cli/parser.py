@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import re
 from dataclasses import dataclass
 
 GIVEN = "given_options"
 """Namespace attribute: {dest: option string} of the options on the command line."""
+_INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
 TWICE = "options_given_twice"
 """Namespace attribute: the value options given more than once."""
 
@@ -101,6 +103,11 @@ class Parser(argparse.ArgumentParser):
         return sub
 
     def error(self, message):
+        choice = _INVALID_CHOICE.search(message)
+        if choice:          # a sub-command or choice mistyped: name the closest one too
+            names = [c.strip().strip("'") for c in choice.group(2).split(",")]
+            close = difflib.get_close_matches(choice.group(1), names, n=1, cutoff=0.5)
+            message += f" (closest: {close[0]})" if close else ""
         self.exit(2, f"{self.prog}: error: {message}\n")
 
     def closest_option(self, token: str) -> str | None:
@@ -139,6 +146,6 @@ def check_rules(parser: Parser, args) -> None:
 def closest(name: str, names, what: str) -> str:
     """One line refusing ``name``, an unknown ``what``, with the closest of ``names``."""
     names = list(names)
-    close = difflib.get_close_matches(name, names, n=1, cutoff=0.0)
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.4)
     hint = f" (closest: {close[0]})" if close else ""
     return f"unknown {what} {name!r}{hint}; one of {', '.join(names)}"
