@@ -66,14 +66,15 @@ OUTPUT_FILES = ("plot", "out")
 """Path arguments that name a file to write (a folder for ``paper --out``)."""
 
 
-def check_number(name: str, value, low: float, high: float, kind: str = "real"):
+def check_number(name: str, value, low: float, high: float, kind: str = "real",
+                 label: str | None = None):
     """``value`` finite and within [low, high] ((low, high] for kind "open"), an integer
     for kind "int", never a negative zero (its sign means nothing); ValueError naming the
-    option otherwise."""
-    option = "--" + name.replace("_", "-")
+    option (or ``label``) otherwise."""
+    option = label or "--" + name.replace("_", "-")
     if isinstance(value, (list, tuple)):
         for v in value:
-            check_number(name, v, low, high, kind)
+            check_number(name, v, low, high, kind, label)
         return value
     ok = math.isfinite(value) and (low < value if kind == "open" else low <= value) \
         and value <= high
@@ -163,7 +164,7 @@ def parse_gains(items) -> dict[str, float]:
         except ValueError:
             raise ValueError(f"--flap-feedback: gain of {name} must be a number, "
                              f"got {value!r}") from None
-        check_number(f"flap-feedback gain of {name}", gains[name], low, high, kind)
+        check_number(name, gains[name], low, high, kind, f"--flap-feedback: gain of {name}")
     return gains
 
 
@@ -265,8 +266,9 @@ def kind_of(action) -> str | None:
 
 def check_arguments(args, parser=None) -> None:
     """Validate a parsed command line before any work: no option given twice, every
-    number, every name and text given, what each option given needs (``parser``'s declarations,
-    :func:`.parser.check_rules`), and, last, every output path, by writing it."""
+    number, every name and text given, what each option given needs (``parser``'s
+    declarations, :func:`.parser.check_rules`), and, last, every output path, by writing
+    it."""
     given = vars(args)
     check_repeats(args)
     for name, (low, high, kind) in ARGUMENT_RANGES.items():

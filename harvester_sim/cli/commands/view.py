@@ -34,8 +34,6 @@ def run(args) -> int:
         raise ValueError("view needs the foxglove-sdk package (pip install foxglove-sdk)") from None
     from ...ros.view import ViewServer
 
-    if not args.host.strip():
-        raise ValueError("--host needs an address to listen on, e.g. 127.0.0.1")
     if args.extra and args.extra[0] != "--ros-args":
         raise ValueError(f"unrecognized arguments: {' '.join(args.extra)} (ROS arguments "
                          "go after --ros-args)")
