@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import collections
 import os
-import re
 import threading
 import time
 
@@ -34,14 +33,6 @@ DISCOVERY_PERIOD = 0.5      # s between looks at the ROS graph
 SYNC_PERIOD = 0.02          # s between looks at what the clients subscribe to
 SERVICE_TIMEOUT = 3.0       # s for a parameter request to the node
 SUBSCRIPTION_DEPTH = 100
-
-
-def normalised_namespace(namespace: str) -> str:
-    """'' / 'wing1' / '/wing1/' -> '/' / '/wing1' / '/wing1'; ValueError if not a namespace."""
-    ns = "/" + (namespace or "").strip().strip("/")
-    if ns != "/" and not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", ns):
-        raise ValueError(f"--namespace must be a ROS namespace such as /wing1, got {namespace!r}")
-    return ns
 
 
 def _python_value(value):
@@ -72,9 +63,10 @@ class ViewServer:
         from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
 
-        from .startup import init
+        from .startup import check_name, init
 
-        self.namespace = normalised_namespace(namespace)
+        self.namespace = check_name("--namespace", namespace, "namespace")
+        check_name("--node", node, "node")
         self.node_name = node
         self.target = self.namespace.rstrip("/") + "/" + node
         self.log = log
