@@ -90,8 +90,12 @@ class Parser(argparse.ArgumentParser):
             self.register("action", name, cls)
 
     def add_argument(self, *args, needs=(), unused: str | None = None, **kwargs):
+        needs = (needs,) if isinstance(needs, Needs) else tuple(needs)
+        if needs and kwargs.get("help"):        # the declaration, in --help too
+            kwargs["help"] += " (" + "; ".join(
+                f"{'not with' if n.without else 'needs'} {n}" for n in needs) + ")"
         action = super().add_argument(*args, **kwargs)
-        action.needs = (needs,) if isinstance(needs, Needs) else tuple(needs)
+        action.needs = needs
         action.unused = unused
         self.options.append(action)
         return action
