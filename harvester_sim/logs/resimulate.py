@@ -113,8 +113,8 @@ def resimulate(log, progress=None) -> dict:
     (a node that logged no inputs) or without the case record (the configuration the node
     marched), or one the march cannot follow.
     """
-    from ..ros.live import LiveMarch
-    from ..ros.parameters import MODEL_KEYS, defaults
+    from ..live.march import LiveMarch
+    from ..live.parameters import MODEL_KEYS, defaults
 
     if INPUTS_TOPIC not in log.topic_channels():
         raise ValueError(f"{log.path}: no {INPUTS_TOPIC} topic: the node that wrote this log "

@@ -28,8 +28,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Float64
 
 from . import messages
-from .parameters import Spec, declare, integers_as_doubles, refusal
-from .perturb_observe import Estimate, Tracker
+from ..control.perturb_observe import Estimate, Tracker
+from ..live.parameters import Spec, refusal
+from .descriptors import declare, integers_as_doubles
 from .startup import check_name, quiet, resolve, run
 
 PARAMETERS = (
