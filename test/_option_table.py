@@ -67,7 +67,7 @@ def example(action, command: str) -> list[str]:
         return [TEXT_EXAMPLES[action.dest][0]]
     if kind == "output":
         return [_output_example(command, action.dest)]
-    return ["{good}"]
+    return ["{wing}" if action.dest == "wing" else "{good}"]
 
 
 def _by_option(parser) -> dict:
@@ -167,6 +167,9 @@ def rows() -> list[tuple[str, list[str], str | None]]:
             elif kind == "text":
                 _, bad, word = TEXT_EXAMPLES[action.dest]
                 out.append((f"{rid} {bad!r}", [*prefix, *needed, option, bad], word))
+            elif kind == "input":
+                out.append((f"{rid} not its kind of file", [*prefix, *needed, option, "{text}"],
+                            option if action.dest == "wing" else "not an MCAP file"))
             elif kind == "output":
                 missing = [] if command == "paper" else [("{dir}/no/such/x.png",
                                                           "does not exist")]

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pytest
 
-import harvester_sim.cli.main as cli_main
-from harvester_sim.cli.main import main
-
 from _option_table import UNWRITABLE, rows
 from _runlog import write_run_log
+
+import harvester_sim.cli.main as cli_main
+from harvester_sim.cli.main import main
 
 TOO_BIG, TOO_SMALL = "1e308", "1e-300"
 
@@ -29,9 +29,10 @@ TOO_BIG, TOO_SMALL = "1e308", "1e-300"
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """Logs and paths the cases refer to, by name."""
-    from harvester_sim.logs import McapLogger
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
+
+    from harvester_sim.logs import McapLogger
 
     base = tmp_path_factory.mktemp("bad")
     good = base / "good.mcap"
@@ -74,7 +75,8 @@ def files(tmp_path_factory):
     empty_params, flat_params = base / "empty.yaml", base / "flat.yaml"
     empty_params.write_text("")
     flat_params.write_text("just a string\n")
-    return {"bad_bag": bad_bag, "no_case": no_case, "empty_params": empty_params,
+    wing = Path(__file__).resolve().parents[1] / "config" / "wind_tunnel_wing.yaml"
+    return {"wing": wing, "bad_bag": bad_bag, "no_case": no_case, "empty_params": empty_params,
             "flat_params": flat_params,"good": good, "empty_states": empty_states, "garbage": garbage,
             "voltage": voltage, "noise": noise, "text": text, "split": split,
             "nolog": base / "nolog", "afile": base / "afile", "dir": base,

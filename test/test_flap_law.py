@@ -1,6 +1,6 @@
 """The flap damper's law without ROS: the command arithmetic (property tests over random
 gains, bounds and samples), reading y from the harvester's own joint_states builder, the
-refusals, and the offline loop (harvester_sim.ros.flap_law.march_loop) against the
+refusals, and the offline loop (harvester_sim.control.flap_law.march_loop) against the
 library's linear closed-loop analysis and an independent static-equilibrium solve."""
 from __future__ import annotations
 
@@ -12,12 +12,17 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from harvester_sim.control.flap_law import (
+    FEEDBACK_STATES,
+    MAX_FLAP_MOMENT,
+    MAX_GAIN,
+    FlapLaw,
+    march_loop,
+)
 from harvester_sim.linear.closed_loop import FlapFeedback, closed_loop_flutter
 from harvester_sim.march import initial_state, integrate
 from harvester_sim.model import nfom
 from harvester_sim.model.system import FLAP_MOMENT, FULL_STATE_NAMES
-from harvester_sim.control.flap_law import (FEEDBACK_STATES, MAX_FLAP_MOMENT, MAX_GAIN, FlapLaw,
-                                        march_loop)
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 gains = st.floats(-MAX_GAIN, MAX_GAIN, allow_nan=False)

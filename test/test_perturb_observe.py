@@ -1,7 +1,7 @@
 """The tracker's logic without ROS: the perturb-and-observe search on unimodal curves
 (property tests over random curves, ranges, starts and step rules, with and without
 bounded noise), the settle criterion on random streams of estimates, and the closed loop
-on the live march (harvester_sim.ros.live) against the offline optimum load."""
+on the live march (harvester_sim.live.march) against the offline optimum load."""
 from __future__ import annotations
 
 import math
@@ -245,7 +245,7 @@ def test_holding_then_retracking():
 def test_a_refused_command_is_a_worse_r():
     tracker = Tracker(1.0, 1e-3, 1e3, settle_cycles=1.0)
     tracker.update(Estimate.from_values(values(100.0, 1.0)))
-    r = tracker.update(Estimate.from_values(values(200.0, 1.0)))
+    tracker.update(Estimate.from_values(values(200.0, 1.0)))
     following = tracker.refused()
     assert following == pytest.approx(math.exp(-0.3)) and tracker.commanded == following
     assert tracker.previous == 1.0 and not tracker.applied
@@ -257,8 +257,8 @@ def test_closed_loop_on_the_live_march_reaches_the_offline_optimum(optima):
     every 2000 tau and commands landing 200 tau late: within 0.1 % of the offline optimum
     power and holding there; then U* = 7.5 and it follows."""
     from harvester_sim.live.march import LiveMarch
-    from harvester_sim.ros.messages import LCO_KEYS
     from harvester_sim.live.parameters import defaults
+    from harvester_sim.ros.messages import LCO_KEYS
 
     march = LiveMarch({**defaults(), "chi": 1.0, "r": 0.3})
     tracker = Tracker(0.3, 1e-3, 1e3)

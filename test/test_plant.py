@@ -14,16 +14,28 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from _cli import as_command
-
 from harvester_sim.linear import nfom_flutter
-from harvester_sim.linear.closed_loop import (FlapFeedback, best_gain, closed_loop_flutter,
-                                              flutter_speed_vs_gain, gain_bound, parse_gains)
+from harvester_sim.linear.closed_loop import (
+    FlapFeedback,
+    best_gain,
+    closed_loop_flutter,
+    flutter_speed_vs_gain,
+    gain_bound,
+    parse_gains,
+)
 from harvester_sim.linear.response import frequency_response, stationary_covariance, zoh
 from harvester_sim.march import initial_state, integrate, integrate_batch, integrate_reference
 from harvester_sim.march.kernel import HAVE_NUMBA
-from harvester_sim.model import (BASELINE, Aerodynamics, Harvester, Section, input_matrix,
-                                 matrices, nfom)
-from harvester_sim.model.system import DELTA, FLAP_MOMENT, V, XI
+from harvester_sim.model import (
+    BASELINE,
+    Aerodynamics,
+    Harvester,
+    Section,
+    input_matrix,
+    matrices,
+    nfom,
+)
+from harvester_sim.model.system import DELTA, FLAP_MOMENT, XI, V
 from harvester_sim.model.turbulence import Dryden
 from harvester_sim.reduction import nrom
 from harvester_sim.studies.gust_response import gust_response
@@ -34,7 +46,7 @@ DOF = {"plunge": 0, "pitch": 1, "flap": 2}
 
 
 def struct_rhs(u_star, harvester, x, u, section=Section(), aero=Aerodynamics()):
-    """x' written out from docs/model.md 2.1-2.7 and the input definitions: M q'' + C q' + K q +
+    """x' written out from doc/model.md 2.1-2.7 and the input definitions: M q'' + C q' + K q +
     f_nl + W w + kappa e_j v = E u, the lag and circuit equations with w7, w8 driven by
     w_g. Independent of the assembled A and B."""
     mats = matrices(u_star, section, aero, harvester)
@@ -185,7 +197,7 @@ def test_turbulent_lco_is_reproducible_and_calm_without_turbulence():
     assert a["turbulent"]["histogram"]["counts"].sum() == 40000
     still = turbulent_lco(system, Dryden(0.0, 10.0), 5, **options)
     assert still["turbulent"]["mean_power"] == still["calm"]["mean_power"]
-    # the calm cycle is the paper's (docs/model.md section 7: <p> = 4.4974e-4 at U* = 7), to the
+    # the calm cycle is the paper's (doc/model.md section 7: <p> = 4.4974e-4 at U* = 7), to the
     # partial cycle the fixed window includes
     assert a["calm"]["mean_power"] == pytest.approx(4.4974e-4, rel=5e-3)
 

@@ -1,4 +1,4 @@
-"""Sample selection of the node (``harvester_sim.ros.sampling``): property tests.
+"""Sample selection of the node (``harvester_sim.live.sampling``): property tests.
 
 The march's time is modelled exactly as ``LiveMarch`` computes it (segments of constant
 step length, step j at start + step * j); chunks of 1 to 1e5 steps, U* changes between
@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.parameters import defaults

@@ -240,8 +240,9 @@ TEXT_CHECKS = {
     "topics": _topics, "remap": _remaps,
 }
 """Every option that takes a name or text, by dest: its check (ValueError, one line)."""
-INPUT_FILES = ("log", "other")
-"""Arguments that name a log to read (the log readers judge them)."""
+INPUT_FILES = ("log", "other", "wing")
+"""Arguments that name a file to read: a log (the log readers judge it) or the --wing
+params file (its argparse type, ``cli.si.wing_file``, judges it)."""
 
 
 def kind_of(action) -> str | None:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.system import DELTA, V, XI, ALPHA
+from ..model.system import ALPHA, DELTA, XI, V
 
 MECHANISMS = {
     "critical": "critical flutter mode, pitch-plunge",
@@ -40,6 +40,7 @@ class Mode:
 
     @property
     def mechanism(self) -> str:
+        """The mode's mechanism in words, with its detail."""
         return MECHANISMS[self.type] + (f", {self.detail}" if self.detail else "")
 
 

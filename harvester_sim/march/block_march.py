@@ -1,4 +1,4 @@
-"""Limit cycles by the paper's block march (Section 4; docs/model.md section 5, "NFOM march").
+"""Limit cycles by the paper's block march (Section 4; doc/model.md section 5, "NFOM march").
 
 All cases march together, one block of ``block_steps`` Heun steps at a time, each block
 recording the largest pitch amplitude max|alpha| (alpha of the reconstructed full state).
@@ -34,12 +34,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.parameters import check_real
-from ..model.system import ALPHA, CASE_KEYS, V, Case, PolynomialSystem
-from . import initial_state
+from ..model.system import ALPHA, CASE_KEYS, Case, PolynomialSystem, V
+from .initial import initial_state
 from .kernel import advance, step_operators
 from .measure import PERIOD_TWO_TOL, measure_cycle
-from .stability import (DIVERGED, StabilityError, StepGuard, march_stable, needs_alpha_only,
-                        spring_amplitude)
+from .stability import (
+    DIVERGED,
+    StabilityError,
+    StepGuard,
+    march_stable,
+    needs_alpha_only,
+    spring_amplitude,
+)
 
 LCO_KEYS = ("status", "alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
             "mean_power_ref", "growth_rate", "blocks")
@@ -105,7 +111,32 @@ def _options(dt, block_steps, tol, max_blocks, floor):
 
 
 def find_lco(system: PolynomialSystem, x0=None, **options) -> LcoResult:
-    """The block march of one case; see :func:`find_lcos` for the options."""
+    """The block march of one case (paper Section 4).
+
+    Parameters
+    ----------
+    system : PolynomialSystem
+        The case, NFOM or NROM.
+    x0 : array_like, optional
+        Initial state in the system's coordinates; None for the paper's initial condition.
+    **options
+        The options of :func:`find_lcos` (dt, block_steps, tol, max_blocks, floor,
+        keep_history, strict, ...).
+
+    Returns
+    -------
+    LcoResult
+        The status (converged, period-two, decayed, unconverged, diverged) and, on a
+        cycle, its measurement.
+
+    Examples
+    --------
+    >>> from harvester_sim.march import find_lco
+    >>> from harvester_sim.model import nfom
+    >>> result = find_lco(nfom(7.0))
+    >>> result.status, result.blocks, round(result.alpha_deg, 4), round(result.period, 2)
+    ('converged', 3, 3.0015, 74.31)
+    """
     return find_lcos([system], None if x0 is None else np.asarray(x0, dtype=float)[None],
                      **options)[0]
 

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from ..model.parameters import check_real
-from ..model.system import ALPHA, DELTA, V, XI, PolynomialSystem
+from ..model.system import ALPHA, DELTA, XI, PolynomialSystem, V
 from .flow import STEP, flow, steps_for
 
 MODES = ("half", "full")
@@ -44,6 +44,7 @@ class Orbit:
 
     @property
     def u_star(self) -> float | None:
+        """U* of the orbit's system, or None when it has no case."""
         return None if self.system.case is None else self.system.case.u_star
 
     @property
@@ -77,6 +78,7 @@ class Orbit:
 
     @property
     def stable(self) -> bool:
+        """True when the leading multiplier lies inside the unit circle."""
         return bool(abs(self.leading) < 1.0)
 
     @property

@@ -19,11 +19,20 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..model.geometry import (EDGE_COLOUR, FLAP_COLOUR, FLAP_EDGE_COLOUR, MAIN_COLOUR,
-                              REST_COLOUR, Placement,
-                              outline, section_geometry, section_label, voltage_colour)
-from ..model.parameters import Section
 from ..logs.cdr import Template
+from ..model.geometry import (
+    EDGE_COLOUR,
+    FLAP_COLOUR,
+    FLAP_EDGE_COLOUR,
+    MAIN_COLOUR,
+    REST_COLOUR,
+    Placement,
+    outline,
+    section_geometry,
+    section_label,
+    voltage_colour,
+)
+from ..model.parameters import Section
 from .messages import stamp
 
 (MAIN_FILL, FLAP_FILL, MAIN_EDGE, FLAP_EDGE, REST_CHORD, ELASTIC_AXIS, HINGE, TRANSDUCER,
