@@ -17,10 +17,9 @@ from pathlib import Path
 
 import pytest
 
+import harvester_sim.cli.main as cli_main
 from _option_table import UNWRITABLE, rows
 from _runlog import write_run_log
-
-import harvester_sim.cli.main as cli_main
 from harvester_sim.cli.main import main
 
 TOO_BIG, TOO_SMALL = "1e308", "1e-300"

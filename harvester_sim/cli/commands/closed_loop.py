@@ -2,8 +2,14 @@
 on one state that raises the closed-loop flutter speed most within an actuator bound)."""
 from __future__ import annotations
 
-from ..common import (add_case_arguments, add_json, add_u_range_arguments, emit,
-                      harvester_from, parse_gains)
+from ..common import (
+    add_case_arguments,
+    add_json,
+    add_u_range_arguments,
+    emit,
+    harvester_from,
+    parse_gains,
+)
 from ..parser import Needs
 
 DEFAULT_SAMPLE_RATE = 50.0  # the node's sample_rate, per simulated second

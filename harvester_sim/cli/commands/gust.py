@@ -10,8 +10,8 @@ from ..common import (
     harvester_from,
     system_from,
 )
-from ..si import add_wing_argument, headline, with_wing
 from ..parser import Needs
+from ..si import add_wing_argument, headline, with_wing
 
 HISTORY_KEYS = ("tau", "w_g", "xi", "alpha_deg", "delta_deg", "v", "power")
 

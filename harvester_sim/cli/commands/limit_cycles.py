@@ -20,8 +20,8 @@ from ..common import (
     harvester_from,
     system_from,
 )
-from ..si import add_wing_argument, headline, with_wing
 from ..parser import Needs
+from ..si import add_wing_argument, headline, with_wing
 from .gust import add_turbulent_lco_arguments, run_turbulent_lco
 
 
