@@ -10,6 +10,7 @@ from ..common import (
     harvester_from,
     system_from,
 )
+from ..parser import Needs
 
 PARAMETERS = ("u_star", "r", "chi")
 
@@ -17,7 +18,8 @@ PARAMETERS = ("u_star", "r", "chi")
 def register(sub) -> None:
     p = sub.add_parser("branch-lco", help="LCO branch from the Hopf point: shooting, "
                                           "continuation, Floquet stability, bifurcations")
-    add_case_arguments(p)
+    # a U* branch starts at the Hopf point; --u-star is the fixed U* of an r or chi branch
+    add_case_arguments(p, u_needs=Needs("--parameter", ("r", "chi")))
     p.add_argument("--to", type=float, default=8.5, help="end value of the parameter")
     p.add_argument("--parameter", choices=PARAMETERS, default="u_star",
                    help="continuation parameter (r or chi continue at fixed --u-star from "
@@ -25,7 +27,7 @@ def register(sub) -> None:
     add_model_arguments(p)
     p.add_argument("--max-step", type=float, default=0.05,
                    help="largest parameter change between branch points")
-    p.add_argument("--no-switch", action="store_true",
+    p.add_argument("--no-switch", action="store_true", needs=Needs("--parameter", ("u_star",)),
                    help="do not follow the branches born at bifurcations")
     p.add_argument("--plot", metavar="PNG", help="amplitude against the parameter")
     add_json(p)
