@@ -14,8 +14,15 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from harvester_sim.march.cycles import (_iterate, alternates, classify, cycle_peaks,
-                                        find_cycles, integral, upward_crossings)
+from harvester_sim.march.cycles import (
+    _iterate,
+    alternates,
+    classify,
+    cycle_peaks,
+    find_cycles,
+    integral,
+    upward_crossings,
+)
 from harvester_sim.march.measure import measure_cycle, settled_cycle
 from harvester_sim.model.system import ALPHA, DELTA, XI, V
 

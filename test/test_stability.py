@@ -16,9 +16,16 @@ from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.parameters import BY_NAME, defaults
 from harvester_sim.march import find_lco, find_lcos, integrate
 from harvester_sim.march.block_march import LcoResult, _contradiction
-from harvester_sim.march.stability import (SAFETY, StabilityError, StepGuard, _boundary,
-                                           amplification, march_stable, region_steps,
-                                           step_limits)
+from harvester_sim.march.stability import (
+    SAFETY,
+    StabilityError,
+    StepGuard,
+    _boundary,
+    amplification,
+    march_stable,
+    region_steps,
+    step_limits,
+)
 from harvester_sim.model import Harvester, nfom
 
 STIFF = Harvester("plunge", 0.2, 1e-3)            # transducer pole -1/(U* r) = -137 at 7.3

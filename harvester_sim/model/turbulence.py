@@ -134,8 +134,8 @@ class DrydenGenerator:
         e = np.stack([l00 * z[:, 0], l10 * z[:, 0] + l11 * z[:, 1]], axis=1)
         # x1[k+1] = a x1[k] + e1[k], x2[k+1] = a x2[k] + a dt x1[k] + e2[k]; each an
         # lfilter whose internal state is exactly the filter state, so chunks join bitwise
-        from scipy.signal import lfilter   # here: importing scipy.signal costs ~1 s and
-                                           # 40 MB, which a node without turbulence saves
+        # imported here: scipy.signal costs ~1 s and 40 MB, which a node without turbulence saves
+        from scipy.signal import lfilter
         a = self._decay
         x1, z1 = lfilter([0.0, 1.0], [1.0, -a], e[:, 0], zi=[self._x[0]])
         x2, z2 = lfilter([0.0, 1.0], [1.0, -a], a * self.dt * x1 + e[:, 1], zi=[self._x[1]])
