@@ -10,7 +10,13 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-.PHONY: run test soak bench paper venv dev clean
+# The suite on two workers (pytest-xdist): each test module is a group of its own, the
+# modules that measure time share the group "serial" (test/conftest.py); a run uses the
+# domain ids ROS_DOMAIN_ID .. ROS_DOMAIN_ID + 9, split among the workers.
+WORKERS ?= 2
+PYTEST   = $(BIN)/python -m pytest -q test -n $(WORKERS) --dist loadgroup --durations=30
+
+.PHONY: run test test-stress soak bench paper venv dev clean
 
 venv: $(VENV)/.installed
 dev: $(VENV)/.installed-dev
@@ -29,8 +35,15 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements-dev.txt
 run: venv  ## the live harvester node on config/harvester_sim.yaml (Ctrl-C stops it)
 	$(ROS_ENV) $(BIN)/harvester-sim node --ros-args --params-file config/harvester_sim.yaml
 
-test: dev  ## the whole test suite
-	$(ROS_ENV) $(BIN)/python -m pytest -q test
+test: dev  ## the whole test suite, its 30 slowest tests at the end
+	$(ROS_ENV) $(PYTEST) $(PYTEST_ARGS)
+
+# A busy loop pinned to one core (where taskset exists) beside the suite; the trap stops
+# it however the tests end, and the recipe keeps pytest's exit status.
+test-stress: dev  ## the whole test suite with a CPU hog on one core beside it
+	$$(command -v taskset >/dev/null && echo taskset -c 0) $(BIN)/python -c 'while True: pass' & \
+	hog=$$!; trap 'kill $$hog 2>/dev/null' EXIT; trap 'exit 130' INT TERM; \
+	$(ROS_ENV) $(PYTEST) $(PYTEST_ARGS)
 
 soak: dev  ## the node's long soak (~17 min): defaults, changes, as fast as possible
 	$(ROS_ENV) $(BIN)/python test/soak.py $(SOAK_ARGS)

@@ -98,6 +98,7 @@ class Probe:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
         self.nodes = [self.node]
+        self.subscriptions: list = []       # (topic, rclpy Subscription) of record()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -111,9 +112,16 @@ class Probe:
     def record(self, msg_type, topic: str, node=None, depth: int = 1000) -> list:
         """Append every message on ``topic`` (with its wall receipt time) to a list."""
         got: list = []
-        (node or self.node).create_subscription(
-            msg_type, topic, lambda m: got.append((time.monotonic(), m)), depth)
+        self.subscriptions.append((topic, (node or self.node).create_subscription(
+            msg_type, topic, lambda m: got.append((time.monotonic(), m)), depth)))
         return got
+
+    def matched(self, *topics: str, count: int = 1):
+        """A predicate for spin_until: every recording subscription of ``topics`` is
+        matched to exactly ``count`` publishers (0: the publishers are gone)."""
+        subs = [sub for topic, sub in self.subscriptions if topic in topics]
+        assert len(subs) >= len(topics), f"not all of {topics} are recorded"
+        return lambda: all(sub.get_publisher_count() == count for sub in subs)
 
     def spin_until(self, predicate, timeout: float, what: str = "condition"):
         deadline = time.monotonic() + timeout

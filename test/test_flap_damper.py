@@ -41,10 +41,14 @@ def start_damper(nodes, params=None, ready="feedback u_delta", extra=()):
 
 
 def feeder(probe, topic="/joint_states"):
-    """A publisher of samples on ``topic``, once the damper subscribes to it."""
+    """A publisher of samples on ``topic``, once matched both ways: this writer to the
+    damper's reader, and that reader to this writer (the damper's diagnostics count it;
+    a sample sent before the reader knows the writer waits for a heartbeat, 3 s)."""
     pub = probe.node.create_publisher(JointState, topic, 10)
-    probe.spin_until(lambda: pub.get_subscription_count() > 0, 15.0, f"a subscriber of {topic}")
-    probe.spin_for(0.5)                 # and the damper's reader matched to this writer
+    diagnostics = probe.record(DiagnosticArray, "/diagnostics")
+    probe.spin_until(lambda: pub.get_subscription_count() > 0
+                     and (s := damper_status(diagnostics)) and s["sample_publishers"] == "1",
+                     15.0, f"the damper subscribed to {topic}")
     return pub
 
 
@@ -234,6 +238,7 @@ def delays(states, inputs, u_star, since):
 
 
 @pytest.mark.slow
+@pytest.mark.serial
 def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_path):
     """At half real time (a sample is 40 ms of wall time, so the loop's latency stays a
     fraction of a sample, as the analysis assumes, even when the machine is busy): below the predicted closed-loop boundary the pitch motion
@@ -252,8 +257,9 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_pa
     damper = start_damper(nodes)
     diagnostics = probe.record(DiagnosticArray, "/diagnostics")
     probe.spin_until(lambda: (s := damper_status(diagnostics)) and s["sample_publishers"] == "1"
-                     and s["command_subscribers"] == "1" and probe.node.count_publishers(
-                         "/inputs"), 20.0, "the damper connected both ways")
+                     and s["command_subscribers"] == "1"
+                     and probe.matched("/state", "/inputs", "/power")(),
+                     20.0, "the damper connected both ways, the probe to the harvester")
     assert probe.call(SetBool, "/harvester_sim/pause", SetBool.Request(data=False)).success
     wall = time.monotonic()
     # the loop is closed from the first command the harvester applies
@@ -327,9 +333,14 @@ def test_the_damper_closes_the_loop_through_dds(nodes, probe, prediction, tmp_pa
     replayed = json.loads(replay.stdout)
 
     # without the damper, as fast as possible (no loop, so no latency to respect)
+    # started paused, and resumed once the probe hears it: as fast as possible, the
+    # first WINDOW of tau passes in less time than discovery takes
     lco = probe.record(DiagnosticStatus, "/lco")
+    probe.spin_until(probe.matched("/state", count=0), 10.0, "the damped harvester gone")
     states.clear()
-    nodes({"u_star": p["below"], "real_time_factor": 0.0, "log_path": ""})
+    nodes({"u_star": p["below"], "real_time_factor": 0.0, "log_path": "", "start_paused": True})
+    probe.spin_until(probe.matched("/state", "/lco"), 20.0, "the probe matched to the harvester")
+    assert probe.call(SetBool, "/harvester_sim/pause", SetBool.Request(data=False)).success
     open_below = _settled(probe, lco, p["below"])
     growth = amplitude(states, 0, WINDOW)
     assert all(r.successful for r in probe.set(probe.parameters(), u_star=7.0))

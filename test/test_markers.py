@@ -119,6 +119,7 @@ def test_models_are_set_side_by_side():
 
 # -- the node ------------------------------------------------------------------------------
 @pytest.mark.ros
+@pytest.mark.serial
 def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(start, probe, tmp_path):
     """Paused at the initial condition (alpha = 1e-3 rad, all else 0; for the NROM its
     reconstruction V W^T x0): the markers draw exactly that state; they arrive at
@@ -153,6 +154,7 @@ def test_markers_show_the_initial_state_and_come_at_the_wall_clock_rate(start, p
 
 
 @pytest.mark.ros
+@pytest.mark.serial
 def test_marker_rate_is_wall_time_whatever_the_real_time_factor(start, probe):
     start({"model": "nfom", "real_time_factor": 0.0, "sample_rate": 5.0, "log_path": "",
           "marker_rate": 10.0})

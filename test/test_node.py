@@ -90,6 +90,7 @@ def test_fast_run_settles_on_the_offline_limit_cycle(start, probe, model):
         assert offline_v("nrom", 7.0) != pytest.approx(offline_v("nfom", 7.0), rel=1e-2)
 
 
+@pytest.mark.serial
 def test_real_time_for_ten_seconds(start, probe):
     states = probe.record(JointState, "/state")
     clock = probe.record(Clock, "/clock")
@@ -179,6 +180,7 @@ def test_parameter_changes_from_another_process(start, probe):
     probe.spin_until(lambda: float(values(lco[-1][1])["tau"]) > tau_now, 10, "the march going on")
 
 
+@pytest.mark.serial
 def test_load_200_changes_at_50_per_second_with_three_subscribers(start, probe):
     subs = [probe.record(kind, topic, node=probe.extra_node(f"listener{i}"))
             for i, (kind, topic) in enumerate([(Float64, "/voltage"), (JointState, "/joint_states"),

@@ -10,7 +10,7 @@ import pytest
 from ros_harness import (Services, burst, latest_status, percentile, probe, round_trips,  # noqa: F401
                          start, values)
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.serial]
 rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -18,6 +18,9 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 LATENCY_P99 = 0.050     # seconds
 REQUESTS = 100
+MARCH_KEPT = 0.25
+"""Least share of its quiet pace the march keeps while it answers requests as fast as they
+come (measured: XXX)."""
 
 
 def march_status(diag):
@@ -84,7 +87,9 @@ def test_services_answer_within_50_ms_at_any_rate(start, probe, tmp_path, rate):
     diag = probe.record(DiagnosticArray, "/diagnostics")
     start({"real_time_factor": rate, "log_path": str(tmp_path / "run.mcap")})
     services = Services(probe)
-    probe.spin_until(lambda: march_status(diag)[0] is not None, 20, "diagnostics")
+    # the march's own pace before any request: the baseline of this run and this machine
+    quiet = probe.spin_until(lambda: (v := march_status(diag)[1])
+                             and float(v["steps_per_second"]) > 0 and v, 20, "the march under way")
     report = {}
     for name, send in services.send.items():
         seconds = round_trips(probe, send, REQUESTS)
@@ -98,5 +103,7 @@ def test_services_answer_within_50_ms_at_any_rate(start, probe, tmp_path, rate):
         assert burst(probe, send, REQUESTS) == REQUESTS, name
     status, v = march_status(diag)
     assert status.level != DiagnosticStatus.ERROR, status.message
-    if rate == 0.0:        # the march went on between the requests
-        assert float(v["steps_per_second"]) > 10_000
+    if rate == 0.0:        # the march went on between the requests, near its quiet pace
+        ratio = float(v["steps_per_second"]) / float(quiet["steps_per_second"])
+        print(f"steps per second after the requests / before: {ratio:.2f}")
+        assert ratio > MARCH_KEPT

@@ -132,6 +132,7 @@ def small_log(tmp_path_factory):
     return path, info
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize("rate", [2.0])
 def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, rate):
     path, _ = small_log
@@ -151,6 +152,7 @@ def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, r
     assert abs(span - expected) <= 0.05 * expected, (span, expected)
 
 
+@pytest.mark.serial
 def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
     path, _ = small_log
     logged = _rosbags(path, "/nfom/voltage")

@@ -7,7 +7,7 @@ import pytest
 
 import soak
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.serial]
 pytest.importorskip("rclpy")
 
 

@@ -311,6 +311,7 @@ def soak(start, view, tmp_path, seconds: float) -> dict:
 
 
 @pytest.mark.slow
+@pytest.mark.serial
 def test_soak_the_stream_keeps_up_and_the_node_keeps_its_deadlines(start, view, tmp_path):
     """The acceptance run (HARVESTER_SIM_SOAK_SECONDS=60 for the full minute)."""
     result = soak(start, view, tmp_path, SOAK_SECONDS)
