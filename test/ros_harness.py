@@ -301,6 +301,30 @@ def percentile(values, q: float) -> float:
     return ordered[min(len(ordered) - 1, max(0, math.ceil(q / 100 * len(ordered)) - 1))]
 
 
+REFERENCE = [sys.executable, "-c", """
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_srvs.srv import SetBool, Trigger
+
+def answer(request, response):
+    response.success = True
+    return response
+
+rclpy.init()
+node = rclpy.create_node("reference")
+node.declare_parameter("u_star", 7.0)
+node.create_service(SetBool, "~/pause", answer)
+node.create_service(Trigger, "~/reset", answer)
+print("serving", flush=True)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+"""]
+"""An idle rclpy node ``/reference`` with the services of Services (an executable for
+NodeProcess): the round trip this machine gives at this moment, nothing marching."""
+
+
 class Services:
     """Clients of the node's set_parameters, ~/pause and ~/reset, deep enough for a burst;
     ``send[name](i)`` sends the i-th request of that kind (valid changes, pause/resume

@@ -75,8 +75,10 @@ def workspace(tmp_path_factory):
     venv = base / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     reqs = sorted({requirement(key) for key in declared()} | {pinned(t) for t in BUILD_TOOLS})
+    # --no-compile: the imports compile what they use, not every module of numpy, scipy,
+    # matplotlib and numba up front
     pip = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet",
-                          "--disable-pip-version-check", *reqs],
+                          "--disable-pip-version-check", "--no-compile", *reqs],
                          capture_output=True, text=True, timeout=1800)
     assert pip.returncode == 0, pip.stdout + pip.stderr
     ws = base / "ws"

@@ -284,6 +284,7 @@ def _writer(tmp_path, path):
     return proc
 
 
+@pytest.mark.serial
 def test_kill_9_loses_at_most_the_last_second(tmp_path):
     path = tmp_path / "killed.mcap"
     proc = _writer(tmp_path, path)

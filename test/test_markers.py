@@ -5,8 +5,6 @@ module's own formula), so a wrong axis or sign in the markers shows as a wrong o
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -183,11 +181,13 @@ def test_marker_rate_zero_publishes_no_markers(start, probe):
 
 
 @pytest.mark.ros
-def test_the_log_holds_the_markers(start, tmp_path):
+def test_the_log_holds_the_markers(start, probe, tmp_path):
     from harvester_sim.logs.reader import read_log
     path = tmp_path / "run.mcap"
+    got = [probe.record(MarkerArray, t) for t in ("/nfom/markers", "/nrom/markers")]
     proc = start({"model": "both", "marker_rate": 30.0, "log_path": str(path)})
-    time.sleep(2.5)
+    # the node logs what it publishes: once 30 of each arrived here, 30 are in the log
+    probe.spin_until(lambda: all(len(g) >= 30 for g in got), 30.0, "30 markers of each model")
     assert proc.stop() == 0
     log = read_log(path)
     topics = log.topics()

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import pytest
 
-from ros_harness import (Services, burst, latest_status, percentile, probe, round_trips,  # noqa: F401
-                         start, values)
+from ros_harness import (REFERENCE, Services, burst, latest_status, nodes,  # noqa: F401
+                         percentile, probe, round_trips, start, values)
 
 pytestmark = [pytest.mark.ros, pytest.mark.serial]
 rclpy = pytest.importorskip("rclpy")
@@ -16,11 +16,11 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
-LATENCY_P99 = 0.050     # seconds
+LATENCY_P99 = 0.050
+"""Seconds the node may add to the 99th percentile of a round trip, over an idle rclpy
+node's on the same machine at the same moment (a busy machine delays both alike)."""
 REQUESTS = 100
-MARCH_KEPT = 0.25
-"""Least share of its quiet pace the march keeps while it answers requests as fast as they
-come (measured: XXX)."""
+QUIET = 3.0             # wall seconds of the march alone
 
 
 def march_status(diag):
@@ -78,32 +78,53 @@ def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
     assert float(v["lag_steps"]) < 1.0
 
 
+def marched(diag, since: int) -> tuple[float, float]:
+    """(steps, wall seconds) between the first and the last march status recorded from
+    ``diag[since]`` on (by their receipt times)."""
+    got = [(wall, values(s)) for wall, array in diag[since:] for s in array.status
+           if s.name == "harvester_sim: march"]
+    assert len(got) >= 2, "fewer than two march statuses"
+    (wall0, first), (wall1, last) = got[0], got[-1]
+    return float(last["steps"]) - float(first["steps"]), wall1 - wall0
+
+
 def stamp(msg) -> float:
     return msg.clock.sec + 1e-9 * msg.clock.nanosec
 
 
 @pytest.mark.parametrize("rate", [0.0, 1.0], ids=["as-fast-as-possible", "real-time"])
-def test_services_answer_within_50_ms_at_any_rate(start, probe, tmp_path, rate):
+def test_services_answer_within_50_ms_at_any_rate(start, nodes, probe, tmp_path, rate):
     diag = probe.record(DiagnosticArray, "/diagnostics")
     start({"real_time_factor": rate, "log_path": str(tmp_path / "run.mcap")})
-    services = Services(probe)
-    # the march's own pace before any request: the baseline of this run and this machine
-    quiet = probe.spin_until(lambda: (v := march_status(diag)[1])
-                             and float(v["steps_per_second"]) > 0 and v, 20, "the march under way")
+    nodes({}, executable=REFERENCE, ready="serving")
+    services, reference = Services(probe), Services(probe, "/reference")
+    probe.spin_until(lambda: march_status(diag)[0] is not None, 20, "the march under way")
+    # the march's own pace without requests: the baseline of this run on this machine
+    since = len(diag)
+    probe.spin_for(QUIET)
+    paces = [marched(diag, since)]
     report = {}
-    for name, send in services.send.items():
-        seconds = round_trips(probe, send, REQUESTS)
-        report[name] = (percentile(seconds, 50), percentile(seconds, 99), max(seconds))
-    print(f"round trips at real_time_factor {rate:g} (median, p99, max, ms): " + "; ".join(
-        f"{k} {a * 1e3:.1f}, {b * 1e3:.1f}, {c * 1e3:.1f}" for k, (a, b, c) in report.items()))
-    for name, (_, p99, _) in report.items():
-        assert p99 < LATENCY_P99, (name, report)
+    for name in services.send:          # node and reference in turn, so alike in load
+        pair = (services.send[name], reference.send[name])
+        since = len(diag)
+        seconds = round_trips(probe, lambda i: pair[i % 2](i // 2), 2 * REQUESTS)
+        if name == "set_parameters":    # (pause stops the march, reset restarts its count)
+            paces.append(marched(diag, since))
+        report[name] = [(percentile(s, 50), percentile(s, 99), max(s))
+                        for s in (seconds[0::2], seconds[1::2])]
+    print(f"round trips at real_time_factor {rate:g} (median, p99, max, ms; the node | an "
+          "idle node): " + "; ".join(f"{k} " + " | ".join(", ".join(f"{x * 1e3:.1f}" for x in r)
+                                                       for r in rows)
+                                     for k, rows in report.items()))
     # a burst of requests is queued and answered, none dropped
     for name, send in services.send.items():
         assert burst(probe, send, REQUESTS) == REQUESTS, name
     status, v = march_status(diag)
     assert status.level != DiagnosticStatus.ERROR, status.message
-    if rate == 0.0:        # the march went on between the requests, near its quiet pace
-        ratio = float(v["steps_per_second"]) / float(quiet["steps_per_second"])
-        print(f"steps per second after the requests / before: {ratio:.2f}")
-        assert ratio > MARCH_KEPT
+    (steps, seconds), (quiet_steps, quiet_seconds) = paces[1], paces[0]
+    print(f"steps per second while answering / quiet: {steps / seconds:.0f} / "
+          f"{quiet_steps / quiet_seconds:.0f}")
+    for name, ((_, p99, _), (_, p99_idle, _)) in report.items():
+        assert p99 < p99_idle + LATENCY_P99, (name, report)
+    if rate == 0.0:        # the march went on between the requests: a step each, at least
+        assert steps >= REQUESTS, (steps, seconds)

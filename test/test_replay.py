@@ -170,6 +170,7 @@ def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
     assert final[1] == logged[-1][0]
 
 
+@pytest.mark.serial
 def test_node_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_path):
     from ros_harness import NodeProcess, Probe
     from rosgraph_msgs.msg import Clock

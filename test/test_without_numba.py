@@ -95,22 +95,30 @@ def test_paper_quick_runs_without_numba(tmp_path):
 
 @pytest.mark.ros
 def test_the_node_runs_and_logs_without_numba(ros_env, tmp_path):
+    from std_msgs.msg import Float64
+
     from harvester_sim.logs import read_log
+    from ros_harness import Probe
     code = BLOCK + "from harvester_sim.ros.node import main; sys.exit(main(sys.argv))"
     proc = subprocess.Popen([sys.executable, "-c", code, "--ros-args", "-p",
                              "real_time_factor:=0.0", "-p", "log_path:=run.mcap"],
                             env=ros_env, cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
+    probe = None
     try:
         deadline = time.monotonic() + 30
         line = ""
         while "marching" not in line and time.monotonic() < deadline:
             line = proc.stdout.readline()
             assert line or proc.poll() is None, "the node exited"
-        time.sleep(2.0)
+        probe = Probe(ros_env)
+        voltage = probe.record(Float64, "/voltage")
+        probe.spin_until(lambda: len(voltage) > 10, 30.0, "/voltage")   # so > 10 are logged
         proc.send_signal(signal.SIGINT)
         assert proc.wait(20) == 0
     finally:
+        if probe is not None:
+            probe.close()
         if proc.poll() is None:
             proc.kill()
     log = read_log(tmp_path / "run.mcap")
