@@ -27,14 +27,17 @@ SERIAL = "serial"
 
 def pytest_collection_modifyitems(config, items):
     """The xdist group of each test: ``serial`` if marked so, else its module (set before
-    pytest-xdist's own hook, which reads the group, runs last). The serial tests go first:
-    the longest group starts at once on one worker while the others take the modules."""
+    pytest-xdist's own hook, which reads the group, runs last). Longest first, so that the
+    short ones fill the workers at the end: the serial group, then the modules with tests
+    between processes (marked ``ros``), then the rest."""
+    between = {item.module.__name__ for item in items if item.get_closest_marker("ros")}
     for item in items:
         if item.get_closest_marker(SERIAL):
             item.add_marker(pytest.mark.xdist_group(SERIAL))
         elif not item.get_closest_marker("xdist_group"):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
-    items.sort(key=lambda item: item.get_closest_marker(SERIAL) is None)
+    items.sort(key=lambda item: (item.get_closest_marker(SERIAL) is None,
+                                 item.module.__name__ not in between))
 
 
 def worker_domains(base: int, span: int, worker: int, workers: int) -> list[int]:
