@@ -98,6 +98,7 @@ class Probe:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
         self.nodes = [self.node]
+        self.subscriptions: list = []       # (topic, rclpy Subscription) of record()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -111,9 +112,16 @@ class Probe:
     def record(self, msg_type, topic: str, node=None, depth: int = 1000) -> list:
         """Append every message on ``topic`` (with its wall receipt time) to a list."""
         got: list = []
-        (node or self.node).create_subscription(
-            msg_type, topic, lambda m: got.append((time.monotonic(), m)), depth)
+        self.subscriptions.append((topic, (node or self.node).create_subscription(
+            msg_type, topic, lambda m: got.append((time.monotonic(), m)), depth)))
         return got
+
+    def matched(self, *topics: str, count: int = 1):
+        """A predicate for spin_until: every recording subscription of ``topics`` is
+        matched to exactly ``count`` publishers (0: the publishers are gone)."""
+        subs = [sub for topic, sub in self.subscriptions if topic in topics]
+        assert len(subs) >= len(topics), f"not all of {topics} are recorded"
+        return lambda: all(sub.get_publisher_count() == count for sub in subs)
 
     def spin_until(self, predicate, timeout: float, what: str = "condition"):
         deadline = time.monotonic() + timeout
@@ -291,6 +299,30 @@ def percentile(values, q: float) -> float:
     """The q-th percentile (0..100), nearest rank."""
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, max(0, math.ceil(q / 100 * len(ordered)) - 1))]
+
+
+REFERENCE = [sys.executable, "-c", """
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_srvs.srv import SetBool, Trigger
+
+def answer(request, response):
+    response.success = True
+    return response
+
+rclpy.init()
+node = rclpy.create_node("reference")
+node.declare_parameter("u_star", 7.0)
+node.create_service(SetBool, "~/pause", answer)
+node.create_service(Trigger, "~/reset", answer)
+print("serving", flush=True)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+"""]
+"""An idle rclpy node ``/reference`` with the services of Services (an executable for
+NodeProcess): the round trip this machine gives at this moment, nothing marching."""
 
 
 class Services:

@@ -132,6 +132,7 @@ def small_log(tmp_path_factory):
     return path, info
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize("rate", [2.0])
 def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, rate):
     path, _ = small_log
@@ -151,6 +152,7 @@ def test_subscriber_receives_the_logged_voltages(small_log, ros_env, tmp_path, r
     assert abs(span - expected) <= 0.05 * expected, (span, expected)
 
 
+@pytest.mark.serial
 def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
     path, _ = small_log
     logged = _rosbags(path, "/nfom/voltage")
@@ -168,6 +170,7 @@ def test_clock_follows_the_logged_simulated_time(small_log, ros_env, tmp_path):
     assert final[1] == logged[-1][0]
 
 
+@pytest.mark.serial
 def test_node_log_truncated_by_kill_9_replays_to_its_last_chunk(ros_env, tmp_path):
     from rosgraph_msgs.msg import Clock
 
