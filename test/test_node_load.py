@@ -7,8 +7,18 @@ from __future__ import annotations
 
 import pytest
 
-from ros_harness import (REFERENCE, Services, burst, latest_status, nodes,  # noqa: F401
-                         percentile, probe, round_trips, start, values)
+from ros_harness import (  # noqa: F401
+    REFERENCE,
+    Services,
+    burst,
+    latest_status,
+    nodes,
+    percentile,
+    probe,
+    round_trips,
+    start,
+    values,
+)
 
 pytestmark = [pytest.mark.ros, pytest.mark.serial]
 rclpy = pytest.importorskip("rclpy")
