@@ -603,8 +603,8 @@ def main(args: list[str] | None = None) -> int:
     except ValueError as exc:          # malformed --ros-args: rcl's reason, in one line
         print(f"sim: error: {exc}", file=sys.stderr)
         return 2
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    previous = {signum: signal.signal(signum, lambda *_: stop.set())
+                for signum in (signal.SIGINT, signal.SIGTERM)}
     node = executor = None
     try:
         node = HarvesterNode()
@@ -631,4 +631,6 @@ def main(args: list[str] | None = None) -> int:
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
+        for signum, handler in previous.items():     # a caller's own handlers (pytest's)
+            signal.signal(signum, handler)
     return 0

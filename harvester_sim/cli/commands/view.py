@@ -42,8 +42,8 @@ def run(args) -> int:
 
     os.nice(NICENESS)
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    previous = {signum: signal.signal(signum, lambda *_: stop.set())
+                for signum in (signal.SIGINT, signal.SIGTERM)}
     server = ViewServer(namespace=args.namespace, node=args.node, host=args.host,
                         port=args.port, args=["harvester-sim view", *args.extra], log=say)
     say(f"listening on {server.url} for {server.target}; in Foxglove open a Foxglove "
@@ -52,6 +52,8 @@ def run(args) -> int:
         server.spin(stop)
     finally:
         server.close()
+        for signum, handler in previous.items():     # a caller's own handlers (pytest's)
+            signal.signal(signum, handler)
     total = sum(server.forwarded.values())
     say(f"stopped after forwarding {total} messages on {len(server.forwarded)} topics")
     return 0
