@@ -405,13 +405,12 @@ class LiveMarch:
         (of any model: they march in lockstep) has SETTLE_SAMPLES states after it."""
         ref, size = self._reference(), len(next(iter(kept.values())))
         before, newest = self._after_crossing, -1
-        for name, x in kept.items():
-            y = x[:, ref]
-            if self._history:                     # the crossing may fall between two rows
-                y = np.concatenate(([self._history[-1][1][name][-1, ref]], y))
-            up = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
-            if up.size:       # position in ``kept`` of the first state at or after it
-                newest = max(newest, int(up[-1]) + 1 - (y.size - size))
+        for name, x in kept.items():   # a few rows a tick: plain floats beat numpy calls
+            previous = float(self._history[-1][1][name][-1, ref]) if self._history else None
+            for i, y in enumerate(x[:, ref].tolist()):
+                if previous is not None and previous < 0.0 <= y and i > newest:
+                    newest = i       # the first state at or after the newest crossing
+                previous = y
         if newest >= 0:
             self._after_crossing = size - newest
         elif before is not None:
