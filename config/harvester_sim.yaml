@@ -19,6 +19,9 @@
     air_density: 1.225          # rho [kg/m^3] (read-only)
     capacitance: 1.0e-7         # C_p [F] of the whole span (read-only)
     span: 1.0                   # s [m]: 1 = per metre of span (read-only)
+    units: paper                # paper | si: units of voltage, power, joint_states (read-only)
+    # flow_speed: 7.0           # U [m/s] = U* b omega_alpha: give it or u_star (not both, unless equal)
+    # load_resistance: 1.0e+6   # R [ohm] = r/(omega_alpha C_p): give it or r
     real_time_factor: 1.0       # 1 = real time, 0 = as fast as possible
     sample_rate: 50.0           # samples per simulated second
     divergence_bound: 10000.0   # stop the march beyond this |state|

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from harvester_sim.live import units
 from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.pacing import Pacer
 from harvester_sim.live.parameters import BY_NAME, PARAMETERS, check, defaults
@@ -31,7 +32,8 @@ def test_config_file_holds_the_documented_defaults():
     data = yaml.safe_load((ROOT / "config" / "harvester_sim.yaml").read_text())
     params = data["/**"]["ros__parameters"]
     table = defaults()
-    assert set(params) == set(table) - {"log_path"}
+    # the SI pair follows u_star and r (live/units.py): a file gives one of each pair
+    assert set(params) == set(table) - {"log_path", "flow_speed", "load_resistance"}
     for name, value in params.items():
         assert value == table[name] and type(value) is type(table[name]), name
 
@@ -200,17 +202,19 @@ def node(ros_env, monkeypatch, tmp_path, request):
 
 def test_descriptors_make_describe_useful(node):
     from rcl_interfaces.msg import ParameterType
+    si_ranges = units.ranges(node.values)
+    assert si_ranges["flow_speed"] == pytest.approx((1.0, 20.0))     # U* in [1, 20], b w_a = 1
     for spec in PARAMETERS:
         d = node.describe_parameter(spec.name)
         assert d.description and d.read_only == spec.read_only
         if isinstance(spec.default, float):
             assert d.type == ParameterType.PARAMETER_DOUBLE
             assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (
-                spec.low, spec.high)
+                si_ranges.get(spec.name, (spec.low, spec.high)))
         if spec.choices:
             assert all(c in d.additional_constraints for c in spec.choices)
     assert {name for name in ("model", "log_path", "start_paused", "marker_rate", "frame_id",
-                              "semichord", "air_density", "capacitance", "span")} == {
+                              "semichord", "air_density", "capacitance", "span", "units")} == {
         s.name for s in PARAMETERS if s.read_only}
 
 

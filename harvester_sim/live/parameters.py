@@ -85,11 +85,11 @@ PARAMETERS: tuple[Spec, ...] = (
          "both in lockstep from the same state, publishing under nfom/ and nrom/",
          choices=MODELS, read_only=True),
     Spec("u_star", 7.0, "reduced velocity U* = U/(b omega_alpha); a change continues from the "
-         "current state", 1.0, 20.0),
+         "current state; follows flow_speed with units si", 1.0, 20.0),
     Spec("chi", 0.2, "transducer coupling chi (Eq. (groups)); a change rebuilds the model, "
          "keeps the state and the voltage", 0.0, 5.0),
     Spec("r", 1.0, "dimensionless load resistance r = R C_p omega_alpha (Eq. (circuit)); a "
-         "change continues from the current state", 1e-3, 1e3),
+         "change continues from the current state; follows load_resistance with units si", 1e-3, 1e3),
     Spec("mounting", "plunge", "degree of freedom carrying the transducer; a change rebuilds "
          "the model, keeps the mechanical state and sets the voltage to 0",
          choices=MOUNTINGS),
@@ -110,6 +110,14 @@ PARAMETERS: tuple[Spec, ...] = (
          "R = r/(omega_alpha C_p)", 1e-12, 1e-3, read_only=True),
     Spec("span", 1.0, "span s [m] of the physical wing (1: per metre of span); C_p and R are "
          "those of the whole span", 1e-3, 100.0, read_only=True),
+    Spec("units", "paper", "units of voltage, power and joint_states: paper (the paper's "
+         "dimensionless v, chi v^2/r, xi and tau-rates) or si (V, W, m and rad, per second); "
+         "the parameters of the chosen units are set, the others follow (live/units.py)",
+         choices=("paper", "si"), read_only=True),
+    Spec("flow_speed", 7.0, "flow speed U = U* b omega_alpha [m/s]; the range that applies is "
+         "U* in [1, 20] with this wing", 0.0, 1e6),
+    Spec("load_resistance", 1e6, "load resistance R = r/(omega_alpha C_p) [ohm]; the range "
+         "that applies is r in [1e-3, 1e3] with this wing", 0.0, 1e15),
     Spec("real_time_factor", 1.0, "simulated seconds per wall second (1 = real time); "
          "0 = as fast as possible", 0.0, 1000.0),
     Spec("sample_rate", 50.0, "publications per simulated second [Hz] of voltage, power, "
@@ -146,17 +154,8 @@ PARAMETERS: tuple[Spec, ...] = (
 BY_NAME = {spec.name: spec for spec in PARAMETERS}
 WING_PARAMETERS = ("semichord", "air_density", "capacitance", "span", "omega_alpha")
 """The physical wing (harvester_sim.model.wing.Wing) among the parameters."""
-SI_PARAMETERS: tuple[Spec, ...] = (
-    Spec("units", "paper", "units of voltage, power and joint_states: paper (the paper's "
-         "dimensionless v, chi v^2/r, xi and tau-rates) or si (V, W, m and rad, per second); "
-         "the parameters of the chosen units are set, the others follow (live/units.py)",
-         choices=("paper", "si"), read_only=True),
-    Spec("flow_speed", 7.0, "flow speed U = U* b omega_alpha [m/s]; the range that applies is "
-         "U* in [1, 20] with this wing", 0.0, 1e6),
-    Spec("load_resistance", 1e6, "load resistance R = r/(omega_alpha C_p) [ohm]; the range "
-         "that applies is r in [1e-3, 1e3] with this wing", 0.0, 1e15),
-)
-"""The node in SI (issue 25): validated here, declared once the node publishes in SI."""
+SI_PARAMETERS = tuple(BY_NAME[name] for name in ("units", "flow_speed", "load_resistance"))
+"""The node in SI (issue 25, harvester_sim.live.units): the units and the SI pair."""
 SI_BY_NAME = {spec.name: spec for spec in SI_PARAMETERS}
 GUST_KEYS = ("gust_model", "gust_intensity", "gust_length_scale", "gust_seed")
 """The parameters of the turbulence the node generates."""

@@ -14,11 +14,14 @@ from __future__ import annotations
 import math
 
 from ..model.parameters import Harvester
+from ..model.si_keys import add_si
 from ..model.wing import Wing, sample_scales
 from .parameters import BY_NAME, SI_BY_NAME, WING_PARAMETERS
 
 PAIRS = (("u_star", "flow_speed", "flow_speed"), ("r", "load_resistance", "load_resistance"))
 """(paper parameter, SI parameter, quantity of harvester_sim.model.wing)."""
+CASE_KEYS = ("u_star", "chi", "r", "mounting", "omega_alpha")
+"""The parameters the per-sample SI factors (:func:`scales`) depend on."""
 AGREEMENT = 1e-9
 """Relative difference under which a pair given together agrees."""
 
@@ -52,6 +55,12 @@ def startup(values: dict, given) -> dict:
             out[si] = values[paper] * scale
         _check_follower(paper, out[paper], si, out[si])
     return out
+
+
+def followers(units: str) -> tuple[str, ...]:
+    """The parameters that follow with ``units`` (``flow_speed`` and ``load_resistance``
+    with paper, ``u_star`` and ``r`` with si)."""
+    return tuple(si if units == "paper" else paper for paper, si, _ in PAIRS)
 
 
 def changes(values: dict, requested: dict) -> dict:
@@ -106,3 +115,9 @@ def scales(values: dict):
     if values["units"] != "si":
         return None
     return sample_scales(wing_of(values), values["u_star"])
+
+
+def si_keys(values: dict, payload: dict) -> dict:
+    """The SI keys (harvester_sim.model.si_keys) of the flat ``payload`` with the wing of
+    ``values``, without the keys ``payload`` has."""
+    return {k: v for k, v in add_si(wing_of(values), payload).items() if k not in payload}

@@ -37,8 +37,10 @@ def declare(node, specs) -> dict:
     return values
 
 
-def descriptor(spec: Spec):
-    """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description)."""
+def descriptor(spec: Spec, span: tuple[float, float] | None = None):
+    """The rcl_interfaces ParameterDescriptor of ``spec`` (type, range, description);
+    ``span`` (low, high) replaces the range of a double (one that depends on other
+    parameters)."""
     kind = {float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
             bool: ParameterType.PARAMETER_BOOL,
             int: ParameterType.PARAMETER_INTEGER}[type(spec.default)]
@@ -46,8 +48,9 @@ def descriptor(spec: Spec):
     desc = ParameterDescriptor(name=spec.name, type=kind, description=spec.description,
                                additional_constraints=constraints, read_only=spec.read_only)
     if kind == ParameterType.PARAMETER_DOUBLE:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                        to_value=float(spec.high), step=0.0)]
+        low, high = (spec.low, spec.high) if span is None else span
+        desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                        to_value=float(high), step=0.0)]
     elif kind == ParameterType.PARAMETER_INTEGER:
         desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
                                            step=1)]

@@ -35,16 +35,18 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from .. import __version__
+from ..live import units
 from ..live.commands import Command
 from ..live.march import LiveMarch
 from ..live.pacing import Pacer, PieceCost
-from ..live.parameters import PARAMETERS, check, defaults, doubles
+from ..live.parameters import BY_NAME, PARAMETERS, check, defaults, doubles
 from ..live.sampling import TOLERANCE, Sampler
 from ..logs.cdr import Template, serialize
 from ..logs.writer import McapLogger, type_name
@@ -140,17 +142,22 @@ class HarvesterNode(Node):
             value = self.get_parameter(name).value
             if not isinstance(value, bool):
                 raise ValueError(f"parameter {name} must be true or false, got {value!r}")
-        values = defaults()
+        values, given = defaults(), set()
         for spec in PARAMETERS:
             if self.has_parameter(spec.name):        # overridden: declared by its value's type
                 (override,) = integers_as_doubles([self.get_parameter(spec.name)], doubles())
                 self.undeclare_parameter(spec.name)
                 values[spec.name] = override.value
+                given.add(spec.name)
             reason = check(spec.name, values[spec.name])
             if reason:
                 raise ValueError(reason)
+        values = units.startup(values, given)      # the pairs U*/U and r/R agree
+        ranges = units.ranges(values)
+        for spec in PARAMETERS:
             try:
-                self.declare_parameter(spec.name, values[spec.name], descriptor(spec),
+                self.declare_parameter(spec.name, values[spec.name],
+                                       descriptor(spec, ranges.get(spec.name)),
                                        ignore_override=True)
             except InvalidParameterValueException as exc:
                 raise ValueError(f"parameter {spec.name}: {exc}") from None
@@ -160,6 +167,7 @@ class HarvesterNode(Node):
         """Every publisher, service, parameter callback and timer of the node."""
         several = len(self.march.systems) > 1
         self.samples = SamplePublisher(self, self.march.systems, SAMPLE_QOS)
+        self.samples.scales = units.scales(self.values)
         self.lco_pubs = {name: self.create_publisher(
             messages.DiagnosticStatus, f"{name}/lco" if several else "lco", SAMPLE_QOS)
             for name in self.march.systems}
@@ -179,11 +187,12 @@ class HarvesterNode(Node):
                                                               _failed_response),
                             qos_profile=SERVICE_QOS)
         self.add_pre_set_parameters_callback(self._guarded(
-            "the parameter callback", lambda params: integers_as_doubles(params, doubles()),
-            lambda params, message: params))
+            "the parameter callback", self._pre_set_parameters, lambda params, message: params))
         self.add_on_set_parameters_callback(self._guarded(
             "the parameter callback", self._on_set_parameters,
             lambda params, message: SetParametersResult(successful=False, reason=message)))
+        self.add_post_set_parameters_callback(self._guarded(
+            "the parameter callback", lambda params: self._describe_si_ranges(self._staged())))
         # steady time: with use_sim_time the node's clock would wait for the /clock it publishes
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.tick = self._guarded("the tick", self._tick)
@@ -296,12 +305,59 @@ class HarvesterNode(Node):
             self._publish(self.inputs_pub, messages.inputs(record, INPUT_NAMES), record.sim_time)
 
     # -- parameters and services -------------------------------------------------
+    def _staged(self) -> dict:
+        """The parameter values once the changes waiting for the tick are applied."""
+        staged = dict(self.values)
+        for changes, _, _ in self._pending:
+            staged.update(changes)
+        return staged
+
+    def _pre_set_parameters(self, params) -> list:
+        """An integer for a double is the double; the followers of the ``units`` rule
+        (live/units.py) that a request moves join it, so that they are shown. A request the
+        rule refuses passes unchanged: :meth:`_on_set_parameters` says why."""
+        params = integers_as_doubles(params, doubles())
+        staged = self._staged()
+        try:
+            full = units.changes(staged, {p.name: p.value for p in params})
+        except (ValueError, TypeError):
+            return params
+        if "omega_alpha" in full:
+            # rclpy checks the followers against the descriptors before the node does:
+            # they admit the ranges of both wings until the change is done
+            new = units.ranges({**staged, **full})
+            self._describe_si_ranges(staged, {name: (min(low, new[name][0]),
+                                                     max(high, new[name][1]))
+                                              for name, (low, high) in units.ranges(staged).items()})
+        names = {p.name for p in params}
+        return params + [Parameter(name, Parameter.Type.DOUBLE, float(value))
+                         for name, value in full.items() if name not in names]
+
+    def _describe_si_ranges(self, values: dict, ranges: dict | None = None) -> None:
+        """The descriptors of flow_speed and load_resistance with the ranges of the wing of
+        ``values`` (or ``ranges``)."""
+        ranges = units.ranges(values) if ranges is None else ranges
+        for name, span in ranges.items():
+            current = self.describe_parameter(name).floating_point_range[0]
+            if (current.from_value, current.to_value) != span:
+                self.set_descriptor(name, descriptor(BY_NAME[name], span))
+
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
         for name, value in changes.items():
             reason = check(name, value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+        staged = self._staged()
+        followers = units.followers(staged["units"])
+        try:
+            moved = units.changes(staged, {k: v for k, v in changes.items()
+                                           if k not in followers})
+            if any(changes[name] != moved.get(name, staged[name])
+                   for name in followers if name in changes):
+                units.changes(staged, changes)          # raises: the follower was set
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         base = self._pending[-1][1] if self._pending else None
         try:
             config, systems = self.march.candidate(changes, base)
@@ -319,6 +375,8 @@ class HarvesterNode(Node):
                 self.samples.rebuild(self.march.systems)
             self._publish_records()       # before the change, which applies from its step
             self.values.update(changes)
+            if any(key in changes for key in units.CASE_KEYS):
+                self.samples.scales = units.scales(self.values)
             if any(key in changes for key in ("command_timeout", *INPUT_LIMITS.values())):
                 for name, command in self.commands.items():
                     command.set_limits(self.values[INPUT_LIMITS[name]],
@@ -479,11 +537,14 @@ class HarvesterNode(Node):
         t = self.march.sim_time
         case = {k: self.march.config[k] for k in ("u_star", "chi", "r", "mounting")}
         case["tau"] = self.march.tau
+        case["units"] = self.values["units"]
         report = time.monotonic() - self._last_status >= STATUS_PERIOD
         lines = []
         for name, pub in self.lco_pubs.items():
             estimate = self.march.lco(name)
-            msg = messages.lco(estimate, {"model": name, **case}, self.get_fully_qualified_name())
+            msg = messages.lco(estimate, {"model": name, **case,
+                                          **self._si_keys(case, estimate)},
+                               self.get_fully_qualified_name())
             self._publish(pub, msg, t)
             if report and estimate is not None:
                 lines.append(f"{name} alpha {estimate['alpha_deg']:.3f} deg, v {estimate['v']:.4f}, "
@@ -494,6 +555,15 @@ class HarvesterNode(Node):
             self._last_status = time.monotonic()
             self.get_logger().info(f"tau {self.march.tau:.0f}, U* {case['u_star']:g}: "
                                    + ("; ".join(lines) or "no whole cycle yet"))
+
+    def _si_keys(self, case: dict, estimate: dict | None = None) -> dict:
+        """With units si, the SI keys of ``case`` (and of the LCO ``estimate``) for
+        ``lco`` and /diagnostics (harvester_sim.model.si_keys); none with units paper."""
+        if self.values["units"] != "si":
+            return {}
+        found = {} if estimate is None else {k: float(estimate[k]) for k in messages.LCO_KEYS
+                                             if estimate.get(k) is not None}
+        return units.si_keys(self.values, {**found, **case})
 
     def _create_markers(self) -> dict:
         """model -> (publisher of ``markers``, its SectionMarkers); none at marker_rate 0."""
@@ -549,15 +619,16 @@ class HarvesterNode(Node):
             "missed_deadlines": self.missed, "ticks": self.ticks, "paused": self.paused,
             "parameter_changes_accepted": self.accepted,
             "parameter_changes_applied": self.applied, "internal_errors": self.internal_errors,
-            **config}, fqn)]
+            **config, "units": self.values["units"], **self._si_keys(config)}, fqn)]
         for name, system in self.march.systems.items():
+            case = {"u_star": system.case.u_star, "mounting": system.case.mounting,
+                    "chi": system.case.chi, "r": system.case.r}
             statuses.append(messages.status(
                 f"harvester_sim: {name}", "error" if self.march.fault else "ok",
                 self.march.fault or "marching", {
                     "flutter_margin": self.march.flutter_margin(name), "states": system.n,
-                    "substeps": self.march.substeps[name],
-                    "u_star": system.case.u_star, "mounting": system.case.mounting,
-                    "chi": system.case.chi, "r": system.case.r}, fqn))
+                    "substeps": self.march.substeps[name], **case,
+                    "units": self.values["units"], **self._si_keys(case)}, fqn))
         statuses.append(self._inputs_status(fqn))
         if self.log is None:
             statuses.append(messages.status("harvester_sim: log", "ok", "disabled", {}, fqn))

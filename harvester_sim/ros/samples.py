@@ -12,6 +12,7 @@ import numpy as np
 
 from ..logs.cdr import Batch
 from ..model.system import DELTA, DELTA_DOT, XI, XI_DOT, V
+from ..model.wing import SampleScales
 from . import messages
 
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
@@ -37,17 +38,27 @@ class SampleEncoder:
         self.reduced = reduced
 
     def encode(self, full: np.ndarray, z: np.ndarray | None, tau: np.ndarray,
-               sim_time: np.ndarray, chi: float, r: float) -> list[list[bytes]]:
+               sim_time: np.ndarray, chi: float, r: float,
+               scales: SampleScales | None = None) -> list[list[bytes]]:
         """Per topic of :data:`TOPICS`, the bytes of samples ``full`` (k, 15) (and ``z``
-        (k, q) of a reduced model) at ``tau`` and ``sim_time`` (k,)."""
+        (k, q) of a reduced model) at ``tau`` and ``sim_time`` (k,). With ``scales`` (the
+        node's units si) voltage, power and joint_states are in SI, column by column;
+        ``state`` is the model's own in either case."""
         k = len(tau)
         ns = np.rint(1e9 * np.asarray(sim_time, dtype=float)).astype(np.int64)
         v = full[:, V]
+        joints, rates = full[:, XI:DELTA + 1], full[:, XI_DOT:DELTA_DOT + 1]
+        if scales is None:
+            power = chi * v ** 2 / r
+        else:
+            row = scales.row
+            power = scales.power * v ** 2
+            v = row[V] * v
+            joints, rates = row[XI:DELTA + 1] * joints, row[XI_DOT:DELTA_DOT + 1] * rates
         position = full if z is None else np.concatenate([full, z], axis=1)
         return [self.voltage.encode(k, data=v),
-                self.voltage.encode(k, data=chi * v ** 2 / r),
-                self.joint_states.encode(k, ns, position=full[:, XI:DELTA + 1],
-                                         velocity=full[:, XI_DOT:DELTA_DOT + 1]),
+                self.voltage.encode(k, data=power),
+                self.joint_states.encode(k, ns, position=joints, velocity=rates),
                 self.state.encode(k, ns, position=position, effort=tau)]
 
 
@@ -59,6 +70,9 @@ class SamplePublisher:
     node : the rclpy node that owns the publishers.
     systems : model name -> its system (``basis`` None for the NFOM).
     qos : the QoS profile of the sample topics.
+
+    ``scales`` (None: the paper's units) are the SI factors of the current case
+    (harvester_sim.live.units.scales), set by the node when a case is applied.
     """
 
     def __init__(self, node, systems: dict, qos):
@@ -68,6 +82,7 @@ class SamplePublisher:
             for name in systems}
         self.encoders = {}
         self.log = None
+        self.scales = None
         self.rebuild(systems)
 
     def rebuild(self, systems: dict) -> None:
@@ -85,7 +100,8 @@ class SamplePublisher:
         for name, encoder in self.encoders.items():
             z = chunk.reduced[name][rows] if encoder.reduced is not None else None
             pubs = [self.pubs[name][topic] for topic, _ in TOPICS]
-            encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r)))
+            encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r,
+                                                          self.scales)))
         ns = np.rint(1e9 * t).astype(np.int64).tolist()
         log = self.log
         for i, stamp in enumerate(ns):
