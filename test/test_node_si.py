@@ -119,6 +119,8 @@ def test_si_the_pair_set_is_flow_speed_and_load_resistance(node_of):
                                    Parameter("load_resistance", value=8e5)])
     assert all(r.successful for r in results), results
     assert _value(node, "u_star") == pytest.approx(8.0) and _value(node, "r") == pytest.approx(2.0)
+    (result,) = node.set_parameters([Parameter("u_star", value=_value(node, "u_star"))])
+    assert not result.successful and "set flow_speed" in result.reason   # even unchanged
     node._tick()
     assert node.march.config["u_star"] == pytest.approx(8.0)
     assert node.samples.scales.flow_speed == pytest.approx(20.0)

@@ -57,12 +57,6 @@ def startup(values: dict, given) -> dict:
     return out
 
 
-def followers(units: str) -> tuple[str, ...]:
-    """The parameters that follow with ``units`` (``flow_speed`` and ``load_resistance``
-    with paper, ``u_star`` and ``r`` with si)."""
-    return tuple(si if units == "paper" else paper for paper, si, _ in PAIRS)
-
-
 def changes(values: dict, requested: dict) -> dict:
     """The full change set of a runtime request ``requested`` {name: value} on the node's
     ``values``: the request with the followers it moves. ValueError with the reason when

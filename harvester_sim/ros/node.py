@@ -98,6 +98,7 @@ class HarvesterNode(Node):
         self.rtf, self.sample_rate = self.values["real_time_factor"], self.values["sample_rate"]
         self.paused = self.values["start_paused"]
         self._pending: list[tuple[dict, dict, dict | None]] = []
+        self._followers: set = set()    # ids of the parameters the pre-set callback added
         self.accepted = self.applied = 0
         self.internal_errors = 0
         self._errors_logged: set = set()
@@ -126,7 +127,8 @@ class HarvesterNode(Node):
         self.get_logger().info(
             f"marching {'+'.join(self.march.systems)} at U* = {self.values['u_star']:g} "
             f"({self.values['mounting']}, chi = {self.values['chi']:g}, r = {self.values['r']:g}), "
-            f"real_time_factor {self.rtf:g}{', paused' if self.paused else ''}; "
+            f"{self._si_case()}real_time_factor {self.rtf:g}"
+            f"{', paused' if self.paused else ''}; "
             f"log {self.values['log_path'] or 'disabled'}")
 
     # -- set-up ------------------------------------------------------------------
@@ -317,6 +319,7 @@ class HarvesterNode(Node):
         (live/units.py) that a request moves join it, so that they are shown. A request the
         rule refuses passes unchanged: :meth:`_on_set_parameters` says why."""
         params = integers_as_doubles(params, doubles())
+        self._followers = set()
         staged = self._staged()
         try:
             full = units.changes(staged, {p.name: p.value for p in params})
@@ -326,12 +329,14 @@ class HarvesterNode(Node):
             # rclpy checks the followers against the descriptors before the node does:
             # they admit the ranges of both wings until the change is done
             new = units.ranges({**staged, **full})
-            self._describe_si_ranges(staged, {name: (min(low, new[name][0]),
-                                                     max(high, new[name][1]))
-                                              for name, (low, high) in units.ranges(staged).items()})
+            self._describe_si_ranges(staged, {
+                name: (min(low, new[name][0]), max(high, new[name][1]))
+                for name, (low, high) in units.ranges(staged).items()})
         names = {p.name for p in params}
-        return params + [Parameter(name, Parameter.Type.DOUBLE, float(value))
-                         for name, value in full.items() if name not in names]
+        followers = [Parameter(name, Parameter.Type.DOUBLE, float(value))
+                     for name, value in full.items() if name not in names]
+        self._followers = {id(p) for p in followers}
+        return params + followers
 
     def _describe_si_ranges(self, values: dict, ranges: dict | None = None) -> None:
         """The descriptors of flow_speed and load_resistance with the ranges of the wing of
@@ -348,14 +353,11 @@ class HarvesterNode(Node):
             reason = check(name, value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-        staged = self._staged()
-        followers = units.followers(staged["units"])
+        # what the request asked, without the followers the pre-set callback added
+        appended, self._followers = self._followers, set()
         try:
-            moved = units.changes(staged, {k: v for k, v in changes.items()
-                                           if k not in followers})
-            if any(changes[name] != moved.get(name, staged[name])
-                   for name in followers if name in changes):
-                units.changes(staged, changes)          # raises: the follower was set
+            units.changes(self._staged(), {p.name: p.value for p in params
+                                           if id(p) not in appended})
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         base = self._pending[-1][1] if self._pending else None
@@ -555,6 +557,13 @@ class HarvesterNode(Node):
             self._last_status = time.monotonic()
             self.get_logger().info(f"tau {self.march.tau:.0f}, U* {case['u_star']:g}: "
                                    + ("; ".join(lines) or "no whole cycle yet"))
+
+    def _si_case(self) -> str:
+        """The flow and the load in SI for the start-up line, with units si."""
+        if self.values["units"] != "si":
+            return ""
+        return (f"units si: U = {self.values['flow_speed']:.4g} m/s, "
+                f"R = {self.values['load_resistance']:.4g} ohm; ")
 
     def _si_keys(self, case: dict, estimate: dict | None = None) -> dict:
         """With units si, the SI keys of ``case`` (and of the LCO ``estimate``) for
