@@ -133,7 +133,7 @@ def test_tracks_the_optimum_and_follows_a_new_u_star(nodes, probe, tmp_path, opt
     assert initial["r"] == 0.3 and initial["u_star"] == 7.0
     set_r = [c["r"] for c in timeline if "r" in c]
     assert set_r == [m.data for _, m in rs]
-    assert {"u_star": 7.5} in timeline
+    assert {"u_star": 7.5, "flow_speed": 7.5} in timeline      # U follows (b omega_alpha = 1)
     segments = json.loads(_cli("compare", log, "--json"))["segments"]
     assert [s["r"] for s in segments] == [0.3] + set_r[:changes_at_7] + [set_r[changes_at_7 - 1]] \
         + set_r[changes_at_7:]
