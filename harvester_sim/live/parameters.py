@@ -54,6 +54,8 @@ class Spec:
                 return f"{self.name} must be a double, got {type(value).__name__} {value!r}"
             if not math.isfinite(value):
                 return f"{self.name} must be finite, got {value!r}"
+            if value == 0 and math.copysign(1.0, value) < 0:
+                return f"{self.name} is a signed zero (-0.0), whose sign means nothing: write 0.0"
             if not self.low <= value <= self.high:
                 return f"{self.name} must lie in [{self.low:g}, {self.high:g}], got {value!r}"
         elif not isinstance(value, kind):

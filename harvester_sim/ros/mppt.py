@@ -31,7 +31,7 @@ from ..control.perturb_observe import Estimate, Tracker
 from ..live.parameters import Spec, refusal
 from . import messages
 from .descriptors import declare, integers_as_doubles
-from .startup import resolve, run
+from .startup import check_name, quiet, resolve, run
 
 PARAMETERS = (
     Spec("target", "harvester_sim", "node name of the harvester whose r is tracked; a "
@@ -60,9 +60,17 @@ class MpptNode(Node):
     """Node ``harvester_mppt``: perturb-and-observe on the target's r."""
 
     def __init__(self, **kwargs):
-        super().__init__("harvester_mppt", **kwargs)
+        # every override becomes a parameter first, so that a key naming none of this
+        # node's parameters is refused by name (parameters.declare)
+        with quiet("harvester_mppt"):
+            super().__init__("harvester_mppt",
+                             automatically_declare_parameters_from_overrides=True, **kwargs)
         self.values = self._declare_parameters()
         target = self.values["target"]
+        namespace, _, name = target.rpartition("/")
+        check_name("target", name, "node")        # rclpy's own reasons, in one line
+        if namespace:
+            check_name("target", namespace, "namespace")
         self.target = resolve(self, target, f"target {target!r} is not a valid node name")
         self.client = AsyncParameterClient(self, self.target)
         self.tracker: Tracker | None = None

@@ -81,14 +81,18 @@ class SamplePublisher:
             kind, f"{name}/{topic}" if several else topic, qos) for topic, kind in TOPICS}
             for name in systems}
         self.encoders = {}
-        self.log = None
+        self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
+        self.log = None                                      # the model reuses its layout
         self.scales = None
         self.rebuild(systems)
 
     def rebuild(self, systems: dict) -> None:
         """Encoders for ``systems`` (a reduced model's state carries its q coordinates)."""
-        self.encoders = {name: SampleEncoder(None if s.basis is None else s.n)
-                         for name, s in systems.items()}
+        for name, s in systems.items():
+            q = None if s.basis is None else s.n
+            if q not in self._made:
+                self._made[q] = SampleEncoder(q)
+            self.encoders[name] = self._made[q]
 
     def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
         """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample
@@ -101,7 +105,7 @@ class SamplePublisher:
             z = chunk.reduced[name][rows] if encoder.reduced is not None else None
             pubs = [self.pubs[name][topic] for topic, _ in TOPICS]
             encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r,
-                                                          self.scales)))
+                                                 self.scales)))
         ns = np.rint(1e9 * t).astype(np.int64).tolist()
         log = self.log
         for i, stamp in enumerate(ns):
