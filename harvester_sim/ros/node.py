@@ -95,7 +95,8 @@ class HarvesterNode(Node):
         self.rtf, self.sample_rate = self.values["real_time_factor"], self.values["sample_rate"]
         self.paused = self.values["start_paused"]
         self._pending: list[tuple[dict, dict, dict | None]] = []
-        self._followers: set = set()    # ids of the parameters the pre-set callback added
+        self._ahead: dict = {}          # the values once the pending changes are applied
+        self._checked = None            # the request the pre-set callback found valid
         self.accepted = self.applied = 0
         self.internal_errors = 0
         self._errors_logged: set = set()
@@ -184,7 +185,7 @@ class HarvesterNode(Node):
             "the parameter callback", self._on_set_parameters,
             lambda params, message: SetParametersResult(successful=False, reason=message)))
         self.add_post_set_parameters_callback(self._guarded(
-            "the parameter callback", lambda params: self._describe_si_ranges(self._staged())))
+            "the parameter callback", self._post_set_parameters))
         # steady time: with use_sim_time the node's clock would wait for the /clock it publishes
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.tick = self._guarded("the tick", self._tick)
@@ -299,20 +300,18 @@ class HarvesterNode(Node):
     # -- parameters and services -------------------------------------------------
     def _staged(self) -> dict:
         """The parameter values once the changes waiting for the tick are applied."""
-        staged = dict(self.values)
-        for changes, _, _ in self._pending:
-            staged.update(changes)
-        return staged
+        return self._ahead if self._pending else self.values
 
     def _pre_set_parameters(self, params) -> list:
         """An integer for a double is the double; the followers of the ``units`` rule
         (live/units.py) that a request moves join it, so that they are shown. A request the
         rule refuses passes unchanged: :meth:`_on_set_parameters` says why."""
         params = integers_as_doubles(params, doubles())
-        self._followers = set()
+        self._checked = None
         staged = self._staged()
+        requested = {p.name: p.value for p in params}
         try:
-            full = units.changes(staged, {p.name: p.value for p in params})
+            full = units.changes(staged, requested)
         except (ValueError, TypeError):
             return params
         if "omega_alpha" in full:
@@ -325,8 +324,13 @@ class HarvesterNode(Node):
         names = {p.name for p in params}
         followers = [Parameter(name, Parameter.Type.DOUBLE, float(value))
                      for name, value in full.items() if name not in names]
-        self._followers = {id(p) for p in followers}
+        self._checked = requested
         return params + followers
+
+    def _post_set_parameters(self, params) -> None:
+        """A new omega_alpha moves the ranges of flow_speed and load_resistance."""
+        if any(p.name == "omega_alpha" for p in params):
+            self._describe_si_ranges(self._staged())
 
     def _describe_si_ranges(self, values: dict, ranges: dict | None = None) -> None:
         """The descriptors of flow_speed and load_resistance with the ranges of the wing of
@@ -343,18 +347,20 @@ class HarvesterNode(Node):
             reason = check(name, value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-        # what the request asked, without the followers the pre-set callback added
-        appended, self._followers = self._followers, set()
-        try:
-            units.changes(self._staged(), {p.name: p.value for p in params
-                                           if id(p) not in appended})
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+        checked, self._checked = self._checked, None
+        if checked is None:             # the pre-set callback found the request refused
+            try:
+                units.changes(self._staged(), changes)
+            except (ValueError, TypeError) as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
         base = self._pending[-1][1] if self._pending else None
         try:
             config, systems = self.march.candidate(changes, base)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        if not self._pending:
+            self._ahead = dict(self.values)
+        self._ahead.update(changes)
         self._pending.append((changes, config, systems))
         self.accepted += 1
         return SetParametersResult(successful=True)
