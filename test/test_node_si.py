@@ -23,6 +23,7 @@ from harvester_sim.live import units  # noqa: E402
 from harvester_sim.live.parameters import defaults  # noqa: E402
 from harvester_sim.logs.cdr import serialize  # noqa: E402
 from harvester_sim.logs.reader import read_log  # noqa: E402
+from harvester_sim.logs.resimulate import resimulate  # noqa: E402
 from harvester_sim.model.system import DELTA, DELTA_DOT, XI, XI_DOT, V  # noqa: E402
 from harvester_sim.ros import messages  # noqa: E402
 from harvester_sim.ros.samples import TOPICS, SampleEncoder  # noqa: E402
@@ -102,6 +103,7 @@ def _range(node, name):
     return span.from_value, span.to_value
 
 
+@pytest.mark.ros
 def test_si_the_pair_set_is_flow_speed_and_load_resistance(node_of):
     from rclpy.parameter import Parameter
     node = node_of("si")
@@ -138,6 +140,7 @@ def test_si_the_pair_set_is_flow_speed_and_load_resistance(node_of):
     assert node.samples.scales.flow_speed == pytest.approx(20.0)
 
 
+@pytest.mark.ros
 def test_paper_the_pair_set_is_u_star_and_r(node_of):
     from rclpy.parameter import Parameter
     node = node_of("paper")
@@ -155,6 +158,7 @@ def test_paper_the_pair_set_is_u_star_and_r(node_of):
     assert _value(node, "load_resistance") == pytest.approx(1.0 / (250.0 * 1e-7))
 
 
+@pytest.mark.ros
 def test_lco_and_diagnostics_say_their_units(node_of):
     si, paper = node_of("si"), node_of("paper")
     march = {s.name: {kv.key: kv.value for kv in s.values} for s in si.diagnostic_statuses()}
@@ -260,3 +264,8 @@ def test_si_run_is_the_paper_run_in_si(ros_env, tmp_path):
         amplitude = np.abs(expected).max(axis=0)
         assert np.all(amplitude > 0.0)
         assert np.all(np.abs(got - expected) <= 1e-9 * amplitude), field
+    # the offline tools read the SI log's states, which are the model's: resimulate
+    # reproduces it as it does a paper log
+    result = resimulate(si_log)
+    assert result["max_abs_diff"] <= 1e-9 and not result["models"]["nfom"]["unmatched"]
+    assert result["models"]["nfom"]["compared"] == len(si_state)
