@@ -97,8 +97,10 @@ def test_gust_lift_acts_at_the_quarter_chord():
         section = Section(a_h=a)
         _, _, load = fixed_aerofoil(section)
         f = load(np.array([[0.7, -0.2], [1.3, 0.4]]), np.array([0.1, -0.05]))
+        # atol: the rounding of M M^-1 at the scale of the load (a = -1/2 has no moment:
+        # the LAPACK build leaves ~1e-18 there)
         np.testing.assert_allclose(f[:, 1], -(0.5 + a) * f[:, 0] / section.r_alpha ** 2,
-                                   rtol=1e-12, atol=1e-18)
+                                   rtol=1e-12, atol=1e-15 * np.abs(f[:, 0]).max())
         assert np.all(np.abs(f[:, 2]) < 1e-13 * np.abs(f[:, 0]))   # rounding through M M^-1
         mats = matrices(6.0, section)
         assert np.all(mats.W[2, 6:] == 0.0) and mats.E[2, GUST] == 0.0

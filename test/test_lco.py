@@ -125,7 +125,7 @@ def test_cli_lco_json_contract(capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["--chi", "-1"], "chi"), (["--u-star", "0"], "--u-star"), (["--mounting", "wing"], "mounting"),
-    (["--compare"], "--compare needs --model nrom"), (["--max-blocks", "1"], "max_blocks"),
+    (["--compare"], "--compare has no effect without --model nrom"), (["--max-blocks", "1"], "max_blocks"),
 ])
 def test_cli_lco_bad_input(capsys, argv, message):
     code, out, err = _cli(capsys, "lco", *argv)

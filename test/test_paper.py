@@ -196,7 +196,8 @@ def test_cli_bad_out_is_one_line_exit_2(tmp_path, capsys):
     blocker.write_text("x")
     assert main(["paper", "--out", str(blocker / "sub"), "--quick"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("harvester-sim paper: error: cannot write the report") and "\n" not in err
+    assert err.startswith(f"harvester-sim paper: error: cannot write --out {blocker / 'sub'}")
+    assert "is a file, not a folder" in err and "\n" not in err
 
 
 # ---------------------------------------------------------------- the count is honest
