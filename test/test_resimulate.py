@@ -131,6 +131,7 @@ def test_a_logged_run_with_turbulence_and_commands_resimulates_to_rounding(start
     from ros_harness import latest_status, values
     log = tmp_path / "run.mcap"
     states = probe.record(JointState, "/nfom/state")
+    inputs = probe.record(JointState, "/inputs")
     diag = probe.record(DiagnosticArray, "/diagnostics")
     node = start({"model": "both", "real_time_factor": 0.0, "u_star": 6.8,
                   "gust_model": "dryden", "gust_intensity": 0.01, "gust_seed": 7,
@@ -147,8 +148,12 @@ def test_a_logged_run_with_turbulence_and_commands_resimulates_to_rounding(start
     def after(span):
         now = tau()
         probe.spin_until(lambda: tau() > now + span, 20, f"{span} tau more")
+    def held(value):                                # the march applies it (a record)
+        probe.spin_until(lambda: inputs and inputs[-1][1].position[1] == value, 20,
+                         f"flap_moment {value} held")
     for k in range(8):                                  # a controller's commands
         flap.publish(Float64(data=0.01 * (k - 4)))
+        held(0.01 * (k - 4))
         after(2.0)
     gust.publish(Float64(data=0.003))
     gust.publish(Float64(data=math.nan))                # refused, not logged as applied

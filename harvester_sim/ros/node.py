@@ -20,6 +20,7 @@ once with its traceback and reported on /diagnostics; the node stays up, ~/reset
 """
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -61,6 +62,7 @@ MIN_TICK = 0.005            # wall seconds: the shortest wait between two paced 
 MAX_TICK = 0.02             # ... and the longest: staged changes and timeouts wait at most this
 TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
                             # about one tick; a paced tick's pieces are sized to it
+SWITCH_INTERVAL = 0.0005    # seconds a thread may hold the GIL while another waits (5 ms default)
 FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast as possible
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET         # seconds per piece when unpaced (one a tick: a piece's own cost
@@ -696,6 +698,13 @@ def main(args: list[str] | None = None) -> int:
         node = HarvesterNode()
         executor = EventsExecutor()
         executor.add_node(node)
+        # what start-up built (modules, numba, the message classes) lives as long as the
+        # process: out of the collector's sight, a full collection no longer walks it
+        # (tens of ms that a tick or a service request would wait for)
+        gc.freeze()
+        # the log's writer thread holds the GIL for a few ms at a time; each DDS publish
+        # releases it, and getting it back waits for the holder's switch interval
+        sys.setswitchinterval(SWITCH_INTERVAL)
         while not stop.is_set() and rclpy.ok():
             if node.flat_out:
                 # as fast as possible: serve what waits, then march on without waiting
