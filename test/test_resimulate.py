@@ -158,18 +158,24 @@ def test_a_logged_run_with_turbulence_and_commands_resimulates_to_rounding(start
     gust.publish(Float64(data=0.003))
     gust.publish(Float64(data=math.nan))                # refused, not logged as applied
     after(5.0)
-    for change in ({"u_star": 7.2}, {"dt": 0.04}, {"gust_seed": 8}, {"sample_rate": 70.0},
-                   {"max_flap_moment": 0.02}):
+    def applied(count):                             # the node applied its staged changes
+        return lambda: values(latest_status(diag, "harvester_sim: march"))[
+            "parameter_changes_applied"] == str(count)
+    for count, change in enumerate(({"u_star": 7.2}, {"dt": 0.04}, {"gust_seed": 8},
+                                    {"sample_rate": 70.0}, {"max_flap_moment": 0.02}), 1):
         assert probe.set(client, **change)[0].successful
+        probe.spin_until(applied(count), 10, f"change {count} applied")
         flap.publish(Float64(data=0.05))              # clamped to the new limit
         after(5.0)
     assert probe.call(Trigger, "/harvester_sim/reset", Trigger.Request()).success
     after(5.0)
     probe.spin_for(0.5)                                 # the commands time out
     after(5.0)
-    v = values(latest_status(diag, "harvester_sim: inputs"))
-    assert v["gust_refused"] == "1" and int(v["flap_moment_clamped"]) >= 1
-    assert int(v["flap_moment_timeouts"]) >= 1
+    def inputs_status():
+        v = values(latest_status(diag, "harvester_sim: inputs"))
+        return int(v["flap_moment_clamped"]) >= 1 and int(v["flap_moment_timeouts"]) >= 1 and v
+    v = probe.spin_until(inputs_status, 10, "the clamp and the timeout on /diagnostics")
+    assert v["gust_refused"] == "1"
     assert node.stop() == 0, node.output
 
     out = as_command("resimulate", log, "--json")
