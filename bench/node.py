@@ -160,10 +160,12 @@ def subscriber(kind: str, topics) -> subprocess.Popen:
 
 
 def received(proc: subprocess.Popen) -> dict[str, list[int]]:
-    """{topic: [stamps]} printed by a subscriber when it stops."""
-    stop(proc)
+    """{topic: [stamps]} printed by a subscriber when it stops (read while it writes: its
+    output is larger than a pipe holds)."""
+    proc.send_signal(signal.SIGINT)
+    text, _ = proc.communicate(timeout=120)
     out = {}
-    for line in proc.stdout.read().splitlines():
+    for line in text.splitlines():
         topic, *stamps = line.split(" ")
         out[topic] = [int(s) for s in stamps if s]
     return out
