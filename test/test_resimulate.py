@@ -159,8 +159,11 @@ def test_a_logged_run_with_turbulence_and_commands_resimulates_to_rounding(start
     gust.publish(Float64(data=math.nan))                # refused, not logged as applied
     after(5.0)
     def applied(count):                             # the node applied its staged changes
-        return lambda: values(latest_status(diag, "harvester_sim: march"))[
-            "parameter_changes_applied"] == str(count)
+        def check():
+            status = latest_status(diag, "harvester_sim: march")
+            return status is not None and values(status)[
+                "parameter_changes_applied"] == str(count)
+        return check
     for count, change in enumerate(({"u_star": 7.2}, {"dt": 0.04}, {"gust_seed": 8},
                                     {"sample_rate": 70.0}, {"max_flap_moment": 0.02}), 1):
         assert probe.set(client, **change)[0].successful
@@ -172,7 +175,10 @@ def test_a_logged_run_with_turbulence_and_commands_resimulates_to_rounding(start
     probe.spin_for(0.5)                                 # the commands time out
     after(5.0)
     def inputs_status():
-        v = values(latest_status(diag, "harvester_sim: inputs"))
+        status = latest_status(diag, "harvester_sim: inputs")
+        if status is None:
+            return None
+        v = values(status)
         return int(v["flap_moment_clamped"]) >= 1 and int(v["flap_moment_timeouts"]) >= 1 and v
     v = probe.spin_until(inputs_status, 10, "the clamp and the timeout on /diagnostics")
     assert v["gust_refused"] == "1"
