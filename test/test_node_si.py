@@ -21,6 +21,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from harvester_sim.live import units  # noqa: E402
 from harvester_sim.live.parameters import defaults  # noqa: E402
+from harvester_sim.live.report import si_keys  # noqa: E402
 from harvester_sim.logs.cdr import serialize  # noqa: E402
 from harvester_sim.logs.reader import read_log  # noqa: E402
 from harvester_sim.logs.resimulate import resimulate  # noqa: E402
@@ -170,11 +171,11 @@ def test_lco_and_diagnostics_say_their_units(node_of):
         "harvester_sim: march"]
     estimate = {"alpha_deg": 5.0, "xi": 0.02, "v": 0.1, "period": 74.0, "omega": 0.085,
                 "mean_power": 1e-3, "settled": True}
-    keys = si._si_keys({"u_star": 7.0, "chi": 0.2, "r": 1.0, "mounting": "plunge"}, estimate)
+    keys = si_keys(si.values, {"u_star": 7.0, "chi": 0.2, "r": 1.0, "mounting": "plunge"}, estimate)
     assert keys["plunge_m"] == pytest.approx(0.002) and keys["period_s"] == pytest.approx(
         74.0 / (7.0 * 25.0))
     assert {"voltage_v", "mean_power_w", "flow_speed_m_s", "load_resistance_ohm"} <= set(keys)
-    assert paper._si_keys({"u_star": 7.0}, estimate) == {}
+    assert si_keys(paper.values, {"u_star": 7.0}, estimate) == {}
 
 
 # -- start-up ------------------------------------------------------------------------------

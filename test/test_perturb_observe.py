@@ -258,7 +258,7 @@ def test_closed_loop_on_the_live_march_reaches_the_offline_optimum(optima):
     power and holding there; then U* = 7.5 and it follows."""
     from harvester_sim.live.march import LiveMarch
     from harvester_sim.live.parameters import defaults
-    from harvester_sim.ros.messages import LCO_KEYS
+    from harvester_sim.march.block_march import MEASURED_KEYS
 
     march = LiveMarch({**defaults(), "chi": 1.0, "r": 0.3})
     tracker = Tracker(0.3, 1e-3, 1e3)
@@ -269,7 +269,7 @@ def test_closed_loop_on_the_live_march_reaches_the_offline_optimum(optima):
         v.update(mounting=march.config["mounting"], tau=repr(march.tau),
                  settled="true" if e and e["settled"] else "false")
         if e:
-            v.update({k: repr(float(e[k])) for k in LCO_KEYS if e.get(k) is not None})
+            v.update({k: repr(float(e[k])) for k in MEASURED_KEYS if e.get(k) is not None})
         return Estimate.from_values(v)
 
     def track(u_star, estimates):

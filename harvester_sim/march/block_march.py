@@ -49,7 +49,8 @@ from .stability import (
 
 LCO_KEYS = ("status", "alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
             "mean_power_ref", "growth_rate", "blocks")
-_MEASURED = LCO_KEYS[1:9]
+MEASURED_KEYS = LCO_KEYS[1:9]
+"""The measured (numeric) keys of an estimate: amplitudes, period, omega, mean powers."""
 _RECORD_CHUNK = 8  # cases re-marched with recording at once (20000 x 15 x 8 B each)
 DECAY_SLACK = 10.0
 """A block maximum falling to more than this x A's slowest decay over a block is not a decay."""
@@ -312,7 +313,7 @@ def _measure_block(ops, systems, cases, start, status, block, block_steps, dt, m
         if m_ is not None:
             if res.status == "converged" and m_["period_two"]:
                 res.status = "period-two"
-            for key in _MEASURED + ("crest_factor", "cycles"):
+            for key in MEASURED_KEYS + ("crest_factor", "cycles"):
                 setattr(res, key, m_[key])
         if keep_history:
             res.history = {"t": t, "x": x_full}

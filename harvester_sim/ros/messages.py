@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from ..march.block_march import MEASURED_KEYS
 from ..model.system import DELTA, DELTA_DOT, FULL_STATE_NAMES, XI, XI_DOT, V
 
 JOINTS = ("plunge", "pitch", "flap")
@@ -97,17 +98,13 @@ def status(name: str, level: str, message: str, values: dict,
                             hardware_id=hardware_id, values=pairs)
 
 
-LCO_KEYS = ("alpha_deg", "xi", "delta_deg", "v", "period", "omega", "mean_power",
-            "mean_power_ref")
-
-
 def lco(estimate: dict | None, case: dict, hardware_id: str = "") -> DiagnosticStatus:
     """The running limit-cycle estimate: amplitudes, period, omega (per unit tau), mean
     power, settled, status (settled, period-two, growing, decaying, decayed, unsettled);
     ``case`` (u_star, chi, r, mounting, tau) says what it belongs to."""
     if estimate is None:
         return status("lco", "warn", "no whole cycle yet", {"settled": False, **case}, hardware_id)
-    values = {k: float(estimate[k]) for k in LCO_KEYS if estimate.get(k) is not None}
+    values = {k: float(estimate[k]) for k in MEASURED_KEYS if estimate.get(k) is not None}
     values["settled"] = bool(estimate["settled"])
     values["status"] = estimate.get("status", "settled" if estimate["settled"] else "unsettled")
     level, text = ("ok", "settled") if estimate["settled"] else ("warn", values["status"])

@@ -47,6 +47,7 @@ from ..live.commands import Command
 from ..live.march import LiveMarch
 from ..live.pacing import Pacer, PieceCost
 from ..live.parameters import BY_NAME, PARAMETERS, check, defaults, doubles
+from ..live.report import Report, lco_line, si_keys
 from ..live.sampling import TOLERANCE, Sampler
 from ..logs.cdr import Template, serialize
 from ..logs.writer import McapLogger, type_name
@@ -67,7 +68,6 @@ FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast a
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET         # seconds per piece when unpaced (one a tick: a piece's own cost
                             # is ~0.1 ms); the budget is overrun by at most one
-RECOVERY_PERIOD = 2.0       # wall seconds without a missed deadline before the WARN clears
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
@@ -115,13 +115,12 @@ class HarvesterNode(Node):
         self.missed = 0
         self.ticks = 0                  # wake-ups of the tick (once per sample at the defaults)
         self.lag_steps = self.max_lag_steps = 0.0
-        self._last_missed = -math.inf
+        self.last_missed = -math.inf
         self._first_tick = True
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
         self._next_markers = now
-        self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
-        self.achieved = (0.0, 0.0)                  # real-time factor, steps per second
+        self.report = Report(now, self.march.sim_time, self.march.steps)
         self.sampler = Sampler(self.sample_rate, self.march.sim_time)
         self._publish_samples(self.march.current())       # instant 0: the initial state
         self.get_logger().info(
@@ -399,7 +398,7 @@ class HarvesterNode(Node):
         """The pacer and the achieved rates start again from now (optionally at a new rate)."""
         now = time.monotonic()
         self.pacer.rebase(now, self.march.sim_time, rate)
-        self._diag_mark = self._marched = (now, self.march.sim_time, self.march.steps)
+        self.report.rebase(now, self.march.sim_time, self.march.steps)
 
     def _schedule(self) -> None:
         """The next tick: when the next sample falls due, or MAX_TICK from now, whichever
@@ -519,11 +518,11 @@ class HarvesterNode(Node):
             stamp = messages.stamp(t)
             self._clock_frame.pack(("clock", "sec"), "iI", stamp.sec, stamp.nanosec)
             self._publish(self.clock_pub, self._clock_frame.bytes(), t)
-            self._marched = (time.monotonic(), self.march.sim_time, self.march.steps)
+            self.report.marched(time.monotonic(), self.march.sim_time, self.march.steps)
         if not self.pacer.unpaced and not self.march.fault:
             if owed > 0:
                 self.missed += 1
-                self._last_missed = now
+                self.last_missed = now
             self.lag_steps = (self.pacer.target(now) - self.march.sim_time) / step
             self.max_lag_steps = max(self.max_lag_steps, self.lag_steps)
 
@@ -543,13 +542,11 @@ class HarvesterNode(Node):
         for name, pub in self.lco_pubs.items():
             estimate = self.march.lco(name)
             msg = messages.lco(estimate, {"model": name, **case,
-                                          **self._si_keys(case, estimate)},
+                                          **si_keys(self.values, case, estimate)},
                                self.get_fully_qualified_name())
             self._publish(pub, msg, t)
             if report and estimate is not None:
-                lines.append(f"{name} alpha {estimate['alpha_deg']:.3f} deg, v {estimate['v']:.4f}, "
-                             f"<p> {estimate['mean_power']:.3e}"
-                             f"{' (settled)' if estimate['settled'] else ''}")
+                lines.append(lco_line(name, estimate))
         if report:
             # a terminal user sees the harvester working without a subscriber
             self._last_status = time.monotonic()
@@ -562,15 +559,6 @@ class HarvesterNode(Node):
             return ""
         return (f"units si: U = {self.values['flow_speed']:.4g} m/s, "
                 f"R = {self.values['load_resistance']:.4g} ohm; ")
-
-    def _si_keys(self, case: dict, estimate: dict | None = None) -> dict:
-        """With units si, the SI keys of ``case`` (and of the LCO ``estimate``) for
-        ``lco`` and /diagnostics (harvester_sim.model.si_keys); none with units paper."""
-        if self.values["units"] != "si":
-            return {}
-        found = {} if estimate is None else {k: float(estimate[k]) for k in messages.LCO_KEYS
-                                             if estimate.get(k) is not None}
-        return units.si_keys(self.values, {**found, **case})
 
     def _create_markers(self) -> dict:
         """model -> (publisher of ``markers``, its SectionMarkers); none at marker_rate 0."""
@@ -596,74 +584,10 @@ class HarvesterNode(Node):
         self._publish(self.diag_pub, messages.diagnostics(self.diagnostic_statuses(), t), t)
 
     def diagnostic_statuses(self) -> list:
-        """march (timing, case), one per model (flutter margin), log."""
-        # achieved rates between the ends of two marches (not the moments of two reports,
-        # which jitter with the ticks)
-        now, t, steps = time.monotonic(), self.march.sim_time, self.march.steps
-        (wall0, t0, steps0), (wall1, t1, steps1) = self._diag_mark, self._marched
-        if wall1 - wall0 > 0.2:
-            self.achieved = ((t1 - t0) / (wall1 - wall0), (steps1 - steps0) / (wall1 - wall0))
-            self._diag_mark = self._marched
-        elif self.paused or self.march.fault:
-            self.achieved = (0.0, 0.0)
+        """march (timing, case), one per model (flutter margin), inputs, log
+        (harvester_sim.live.report)."""
         fqn = self.get_fully_qualified_name()
-        behind = not self.pacer.unpaced and now - self._last_missed < RECOVERY_PERIOD
-        if self.march.fault:
-            level, text = "error", self.march.fault
-        elif self.paused:
-            level, text = "ok", "paused"
-        elif behind:
-            level, text = "warn", (f"cannot keep up: real_time_factor {self.achieved[0]:.3g} of "
-                                   f"{self.rtf:g}, {self.missed} missed deadlines")
-        else:
-            level, text = "ok", "running"
-        config = self.march.config
-        statuses = [messages.status("harvester_sim: march", level, text, {
-            "sim_time": t, "tau": self.march.tau, "steps": steps,
-            "real_time_factor": self.rtf, "achieved_real_time_factor": self.achieved[0],
-            "steps_per_second": self.achieved[1], "step_seconds": self.march.step_seconds,
-            "lag_steps": self.lag_steps, "max_lag_steps": self.max_lag_steps,
-            "missed_deadlines": self.missed, "ticks": self.ticks, "paused": self.paused,
-            "parameter_changes_accepted": self.accepted,
-            "parameter_changes_applied": self.applied, "internal_errors": self.internal_errors,
-            **config, "units": self.values["units"], **self._si_keys(config)}, fqn)]
-        for name, system in self.march.systems.items():
-            case = {"u_star": system.case.u_star, "mounting": system.case.mounting,
-                    "chi": system.case.chi, "r": system.case.r}
-            statuses.append(messages.status(
-                f"harvester_sim: {name}", "error" if self.march.fault else "ok",
-                self.march.fault or "marching", {
-                    "flutter_margin": self.march.flutter_margin(name), "states": system.n,
-                    "substeps": self.march.substeps[name], **case,
-                    "units": self.values["units"], **self._si_keys(case)}, fqn))
-        statuses.append(self._inputs_status(fqn))
-        if self.log is None:
-            statuses.append(messages.status("harvester_sim: log", "ok", "disabled", {}, fqn))
-        else:
-            statuses.append(messages.status(
-                "harvester_sim: log", "error" if self.log.error else "ok",
-                self.log.error or "logging", {"path": str(self.log.path)}, fqn))
-        return statuses
-
-    def _inputs_status(self, fqn: str):
-        """The commands held, their counts, the turbulence; WARN while an input is silent."""
-        silent = [c for c in self.commands.values() if c.timed_out]
-        counts = {k: v for c in self.commands.values() for k, v in c.counts().items()}
-        if silent:
-            level, text = "warn", "; ".join(
-                f"{c.name} silent for more than command_timeout = {c.timeout:g} s: returned "
-                "to 0" for c in silent)
-        else:
-            level = "ok"
-            text = ", ".join(f"{c.name} {c.value:g}" for c in self.commands.values())
-        turbulence = self.values["gust_model"]
-        if turbulence != "none":
-            text += (f"; {turbulence} turbulence sigma_w/U {self.values['gust_intensity']:g}, "
-                     f"L_w/b {self.values['gust_length_scale']:g}, seed {self.values['gust_seed']}")
-        return messages.status("harvester_sim: inputs", level, text, {
-            **counts, "command_timeout": self.values["command_timeout"],
-            "max_gust": self.values["max_gust"], "max_flap_moment": self.values["max_flap_moment"],
-            "gust_model": turbulence}, fqn)
+        return [messages.status(*status, fqn) for status in self.report.statuses(self)]
 
     def close(self) -> None:
         """Finish the log (summary and index)."""
