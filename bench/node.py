@@ -4,8 +4,10 @@
    (config/harvester_sim.yaml: markers at 30 Hz, the MCAP log on) with one subscriber to
    ``voltage`` in another process, over WINDOW seconds, beside a probe: a bare rclpy
    process on the same executor with one timer at the sample period (20 ms) publishing one
-   Float64 to its own subscriber, measured in the same window. Also the node's resident
-   memory, and what importing it costs.
+   Float64 to its own subscriber, and the floor: a bare rclpy process that publishes and
+   logs, as ready bytes, what sim sends in the same time (the samples, /clock, the marker
+   frames, the reports), all measured in the same window. Also the node's resident memory,
+   and what importing it costs.
 2. **As fast as possible** (budget: 150 000 steps/s, 3x the 44 000 of the node before;
    0.7 of the ceiling). ``sim`` at real_time_factor 0 with the log (nfom, U* = 7), its
    steps per second from its /diagnostics, beside the ceiling: a bare rclpy process that
@@ -15,6 +17,7 @@
    defaults, each namespaced (``-r __ns:=/wingN``), for FLEET_SECONDS at real time; another
    process receives every wing's ``joint_states``; the total CPU and memory.
 
+``bench/node.py realtime`` (or ``fast``, ``fleet``) measures only those items.
 Needs DDS on loopback with an own domain (``make bench`` sets ROS_DOMAIN_ID,
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). ``BENCH_SMOKE=1``: tiny sizes (a few seconds
 each, two harvesters), every figure still printed. The machine's load is printed beside
@@ -31,6 +34,8 @@ import textwrap
 import time
 from pathlib import Path
 
+ITEMS = ("realtime", "fast", "fleet")
+"""What ``bench/node.py [item ...]`` measures (all three by default)."""
 SMOKE = os.environ.get("BENCH_SMOKE") == "1"
 WINDOW = 3.0 if SMOKE else 60.0          # seconds of a CPU or rate measurement
 WARM_UP = 1.0 if SMOKE else 10.0         # seconds after the first report before measuring
@@ -86,6 +91,74 @@ PROBE = textwrap.dedent("""
     while not stop:
         executor.spin_once(timeout_sec=0.1)
 """)
+
+FLOOR = textwrap.dedent("""
+    import signal, tempfile, time
+    import numpy as np, rclpy
+    from rclpy.clock import Clock, ClockType
+    from rclpy.experimental.events_executor import EventsExecutor
+    from rclpy.qos import QoSProfile
+    from visualization_msgs.msg import MarkerArray
+    from harvester_sim.live.parameters import defaults
+    from harvester_sim.logs.cdr import serialize
+    from harvester_sim.logs.writer import McapLogger, type_name
+    from harvester_sim.ros import messages
+    from harvester_sim.ros.markers import SectionMarkers
+    from harvester_sim.ros.samples import TOPICS, SampleEncoder
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("bench_floor")
+    qos = QoSProfile(depth=100)
+    pubs = [node.create_publisher(kind, "floor/" + topic, qos) for topic, kind in TOPICS]
+    others = {name: node.create_publisher(kind, "floor/" + name, qos) for name, kind in (
+        ("markers", MarkerArray), ("clock", messages.Clock), ("lco", messages.DiagnosticStatus),
+        ("diagnostics", messages.DiagnosticArray))}
+    log = McapLogger(tempfile.mkdtemp() + "/floor.mcap", {})
+    for pub, (_, kind) in zip(pubs, TOPICS):
+        log.add_channel(pub.topic_name, type_name(kind), qos)
+    for pub in others.values():
+        log.add_channel(pub.topic_name, type_name(pub.msg_type), qos)
+    # ready bytes of the node's messages at the defaults: samples of a cycle, frames, reports
+    rng, case = np.random.default_rng(0), {k: defaults()[k] for k in ("u_star", "mounting",
+                                                                        "chi", "r")}
+    full, times = 0.1 * rng.normal(size=(500, 15)), 0.02 * np.arange(500)
+    samples = SampleEncoder().encode(full, None, 70.0 * times, times, 0.2, 1.0)
+    markers = SectionMarkers("nfom")
+    frames = [markers.serialized(x, case, t) for x, t in zip(full[:60], times)]
+    estimate = {k: 1.0 for k in messages.MEASURED_KEYS} | {"settled": True, "status": "settled"}
+    lco = serialize(messages.lco(estimate, {"model": "nfom", **case, "tau": 1.0}))
+    status = messages.status("harvester_sim: march", "ok", "running",
+                             {f"key{i}": 1.0 for i in range(30)})
+    diagnostics = serialize(messages.diagnostics([status] * 4, 1.0))
+    clock = serialize(messages.clock(1.0))
+    tick, next_frame = [0], [0.0]
+    def send(pub, data, ns):
+        pub.publish(data)
+        log.write_serialized(pub.topic_name, data, ns)
+    def on_tick():   # what a sample tick of sim sends at the defaults
+        i = tick[0] = tick[0] + 1
+        ns = 20_000_000 * i
+        for pub, data in zip(pubs, samples):
+            send(pub, data[i % 500], ns)
+        send(others["clock"], clock, ns)
+        if time.monotonic() >= next_frame[0]:
+            next_frame[0] = max(next_frame[0] + 1 / 30, time.monotonic())
+            send(others["markers"], frames[i % 60], ns)
+        if i % 25 == 0:
+            send(others["lco"], lco, ns)
+        if i % 50 == 0:
+            send(others["diagnostics"], diagnostics, ns)
+    node.create_timer(0.02, on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    stop = []
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    log.close()
+""")
+"""The middleware's floor at the defaults: a bare rclpy process that publishes and logs,
+as ready bytes, what sim sends in a second (50 samples of four messages, /clock with each,
+30 marker frames, 2 lco estimates, 1 diagnostics report), on one 20 ms timer."""
 
 CEILING = textwrap.dedent("""
     import sys, tempfile, time
@@ -213,21 +286,26 @@ class Diagnostics:
 
 
 def real_time_cpu(tmp: str, diagnostics: Diagnostics) -> dict:
-    """Item 1: the node's and the probe's CPU in one window, the node's memory."""
+    """Item 1: the node's, the probe's and the floor's CPU in one window, the node's
+    memory."""
     node_sub = subscriber("Float64", ["voltage"])
     probe_sub = subscriber("Float64", ["probe_voltage"])
+    floor_sub = subscriber("Float64", ["floor/voltage"])
     node = sim(tmp, "defaults")
     probe = start([sys.executable, "-c", PROBE])
+    floor = start([sys.executable, "-c", FLOOR])
     diagnostics.spin(120.0, until=lambda: "/harvester_sim" in diagnostics.latest)
     diagnostics.spin(WARM_UP)
-    c0, p0, t0 = cpu_seconds(node.pid), cpu_seconds(probe.pid), time.monotonic()
+    pids = {"node": node.pid, "probe": probe.pid, "floor": floor.pid}
+    before, t0 = {k: cpu_seconds(pid) for k, pid in pids.items()}, time.monotonic()
     diagnostics.spin(WINDOW)
     wall = time.monotonic() - t0
-    out = {"node": 100 * (cpu_seconds(node.pid) - c0) / wall,
-           "probe": 100 * (cpu_seconds(probe.pid) - p0) / wall, "rss": rss_mb(node.pid)}
-    stop(node, probe)
+    out = {k: 100 * (cpu_seconds(pid) - before[k]) / wall for k, pid in pids.items()}
+    out["rss"] = rss_mb(node.pid)
+    stop(node, probe, floor)
     out["received"] = len(received(node_sub).get("voltage", []))
     received(probe_sub)
+    received(floor_sub)
     return out
 
 
@@ -305,52 +383,70 @@ def import_costs() -> list[tuple[str, float]]:
     return out
 
 
-def main() -> int:
+def main(items=ITEMS) -> int:
+    unknown = set(items) - set(ITEMS)
+    if unknown:
+        print(f"bench/node.py: unknown item {', '.join(sorted(unknown))}; the items are "
+              f"{', '.join(ITEMS)}", file=sys.stderr)
+        return 2
     print(f"bench/node.py: {os.cpu_count()} CPUs, {load()}{' (smoke sizes)' if SMOKE else ''}")
     with tempfile.TemporaryDirectory() as tmp:
         diagnostics = Diagnostics()
-        r = real_time_cpu(tmp, diagnostics)
-        print(f"\n1. real time, the exact defaults (markers 30 Hz, log on, a subscriber to "
-              f"voltage), {WINDOW:g} s")
-        print(f"   node  {r['node']:6.2f} % of a core (budget 5 %), {r['rss']:.0f} MB resident, "
-              f"{r['received']} voltage samples received")
-        print(f"   probe {r['probe']:6.2f} % of a core (one 20 ms timer publishing one Float64)"
-              f"   node / probe {r['node'] / r['probe']:.2f}")
-        for name, mb in import_costs():
-            print(f"   resident after importing {name:24} {mb:6.0f} MB")
-        print(f"   {load()}")
-
         try:
-            proc = start([sys.executable, "-c", CEILING, str(WINDOW)], stdout=subprocess.PIPE)
-            ceiling, ceiling_cpu = map(float, proc.communicate()[0].split())
-            logged, logged_cpu = fast(tmp, diagnostics, "fast_logged")
-            bare = bare_march()
-            unlogged, _ = fast(tmp, diagnostics, "fast_unlogged", "-p", "log_path:=''")
-            per_sample = 7.0 * 10.0 / 50.0 / 0.05      # steps per sample at the defaults
-            print(f"\n2. as fast as possible (nfom, U* = 7, markers off), {WINDOW:g} s")
-            print(f"   node, MCAP log     {logged:9.0f} steps/s = {logged / per_sample:7.0f} "
-                  f"samples/s (budget 150 000 steps/s), {1e6 * logged_cpu * per_sample:.0f} us "
-                  f"of CPU a sample")
-            print(f"   ceiling            {ceiling * per_sample:9.0f} steps/s = {ceiling:7.0f} "
-                  f"samples/s: bare rclpy publishing and logging the same messages"
-                  f", {1e6 * ceiling_cpu:.0f} us of CPU a sample")
-            print(f"   node / ceiling {logged / per_sample / ceiling:.2f} in rate, "
-                  f"{ceiling_cpu / (logged_cpu * per_sample):.2f} in CPU a sample (budget 0.7)")
-            print(f"   node, log disabled {unlogged:9.0f} steps/s   bare LiveMarch.advance "
-                  f"{bare:9.0f} steps/s   node / bare {unlogged / bare:.2f}")
-            print(f"   {load()}")
-
-            f = fleet(tmp, diagnostics)
-            print(f"\n3. {FLEET} harvesters at the defaults, namespaced, {FLEET_SECONDS:g} s")
-            print(f"   {f['missed']} missed deadlines (budget 0), {f['received']} of {f['due']} "
-                  f"due samples received in another process")
-            print(f"   total CPU {f['cpu']:.1f} % of a core ({f['cpu'] / FLEET:.2f} % a harvester),"
-                  f" {f['rss']:.0f} MB resident in all")
-            print(f"   {load()}")
+            if "realtime" in items:
+                report_real_time(real_time_cpu(tmp, diagnostics))
+            if "fast" in items:
+                report_fast(tmp, diagnostics)
+            if "fleet" in items:
+                report_fleet(fleet(tmp, diagnostics))
         finally:
             diagnostics.close()
     return 0
 
 
+def report_real_time(r: dict) -> None:
+    print(f"\n1. real time, the exact defaults (markers 30 Hz, log on, a subscriber to "
+          f"voltage), {WINDOW:g} s")
+    print(f"   node  {r['node']:6.2f} % of a core (budget 5 %), {r['rss']:.0f} MB resident, "
+          f"{r['received']} voltage samples received")
+    print(f"   probe {r['probe']:6.2f} % of a core (one 20 ms timer publishing one Float64)"
+          f"   node / probe {r['node'] / r['probe']:.2f}")
+    print(f"   floor {r['floor']:6.2f} % of a core (bare rclpy publishing and logging what "
+          f"sim sends, as ready bytes)   node / floor {r['node'] / r['floor']:.2f}")
+    for name, mb in import_costs():
+        print(f"   resident after importing {name:24} {mb:6.0f} MB")
+    print(f"   {load()}")
+
+
+def report_fast(tmp: str, diagnostics: Diagnostics) -> None:
+    proc = start([sys.executable, "-c", CEILING, str(WINDOW)], stdout=subprocess.PIPE)
+    ceiling, ceiling_cpu = map(float, proc.communicate()[0].split())
+    logged, logged_cpu = fast(tmp, diagnostics, "fast_logged")
+    bare = bare_march()
+    unlogged, _ = fast(tmp, diagnostics, "fast_unlogged", "-p", "log_path:=''")
+    per_sample = 7.0 * 10.0 / 50.0 / 0.05      # steps per sample at the defaults
+    print(f"\n2. as fast as possible (nfom, U* = 7, markers off), {WINDOW:g} s")
+    print(f"   node, MCAP log     {logged:9.0f} steps/s = {logged / per_sample:7.0f} "
+          f"samples/s (budget 150 000 steps/s), {1e6 * logged_cpu * per_sample:.0f} us "
+          f"of CPU a sample")
+    print(f"   ceiling            {ceiling * per_sample:9.0f} steps/s = {ceiling:7.0f} "
+          f"samples/s: bare rclpy publishing and logging the same messages"
+          f", {1e6 * ceiling_cpu:.0f} us of CPU a sample")
+    print(f"   node / ceiling {logged / per_sample / ceiling:.2f} in rate, "
+          f"{ceiling_cpu / (logged_cpu * per_sample):.2f} in CPU a sample (budget 0.7)")
+    print(f"   node, log disabled {unlogged:9.0f} steps/s   bare LiveMarch.advance "
+          f"{bare:9.0f} steps/s   node / bare {unlogged / bare:.2f}")
+    print(f"   {load()}")
+
+
+def report_fleet(f: dict) -> None:
+    print(f"\n3. {FLEET} harvesters at the defaults, namespaced, {FLEET_SECONDS:g} s")
+    print(f"   {f['missed']} missed deadlines (budget 0), {f['received']} of {f['due']} "
+          f"due samples received in another process")
+    print(f"   total CPU {f['cpu']:.1f} % of a core ({f['cpu'] / FLEET:.2f} % a harvester),"
+          f" {f['rss']:.0f} MB resident in all")
+    print(f"   {load()}")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(tuple(sys.argv[1:]) or ITEMS))

@@ -312,8 +312,7 @@ class LiveMarch:
                               f"{self._own_growth(name)}; the march is stopped, ~/reset "
                               "restarts it")
             x = system.reconstruct(z)
-            with np.errstate(invalid="ignore"):
-                inside = (np.abs(x) <= bound).all(axis=1)     # NaN compares False: outside
+            inside = (np.abs(x) <= bound).all(axis=1)     # NaN compares False: outside
             if not inside.all() and int(np.argmin(inside)) < valid:
                 valid = int(np.argmin(inside))
                 why = ("is not finite" if not np.all(np.isfinite(x[valid]))

@@ -57,25 +57,34 @@ class Sampler:
         """Simulated time of instant(s) ``k``."""
         return self.anchor + np.asarray(k) / self.rate
 
-    def covered(self, start: float, step: float, j) -> np.ndarray:
-        """K(j): how many instants lie at or before step(s) ``j`` of the segment that
-        begins at ``start`` with step length ``step``."""
-        j = np.asarray(j, dtype=float)
-        return np.floor((start - self.anchor + (j + TOLERANCE) * step) * self.rate).astype(
-            np.int64) + 1
+    def covered(self, start: float, step: float, j: int) -> int:
+        """K(j): how many instants lie at or before step ``j`` of the segment that begins
+        at ``start`` with step length ``step``."""
+        return math.floor((start - self.anchor + (j + TOLERANCE) * step) * self.rate) + 1
 
     def select(self, start: float, step: float, first: int, count: int) -> np.ndarray:
         """Positions (0 .. count-1) of the samples among steps ``first .. first+count-1``
-        of the segment (step j at ``start + step * j``)."""
+        of the segment (step j at ``start + step * j``).
+
+        K is evaluated near each sample only (its step estimated from the instant, then
+        moved to the first step whose K exceeds it), so a piece costs its samples, not its
+        steps.
+        """
         if count <= 0:
             return np.zeros(0, dtype=np.int64)
-        j = np.arange(first, first + count)
-        k = self.covered(start, step, j)
-        before = np.maximum(np.concatenate(([self.taken], k[:-1])), self.taken)
-        positions = np.flatnonzero(k > before)
-        self.taken = max(self.taken, int(k[-1]))
-        times = start + step * j[positions]
-        later = times > self.last
-        if later.any():
-            self.last = float(times[later][-1])
-        return positions[later]
+        last = first + count - 1
+        end = self.covered(start, step, last)
+        positions, instant = [], self.taken
+        while instant < end:         # the first step j >= first with K(j) > instant
+            guess = math.ceil(((instant / self.rate) - (start - self.anchor)) / step - TOLERANCE)
+            j = min(max(first, guess), last)
+            while j > first and self.covered(start, step, j - 1) > instant:
+                j -= 1
+            while self.covered(start, step, j) <= instant:
+                j += 1
+            if start + step * j > self.last:
+                positions.append(j - first)
+                self.last = start + step * j
+            instant = self.covered(start, step, j)
+        self.taken = max(self.taken, end)
+        return np.array(positions, dtype=np.int64)

@@ -210,9 +210,15 @@ class Batch:
         self.dtype = np.dtype({"names": names, "formats": formats, "offsets": where,
                                "itemsize": self.template.size})
         self.stamped = stamped
+        # one message (a paced tick's sample): struct packs into a copy of the template
+        self._packs = {name: (where[names.index(name)], struct.Struct(f"<{count}d"))
+                       for name, (_, count) in fields.items()}
+        self._stamp_at = where[0] if stamped else None
 
     def encode(self, n: int, stamp_ns=None, **columns) -> list[bytes]:
         """``n`` messages: ``columns`` (n,) or (n, count) per field, ``stamp_ns`` (n,)."""
+        if n == 1:
+            return [self._one(stamp_ns, columns)]
         rec = np.empty(n, dtype=self.dtype)
         rec.view(np.uint8).reshape(n, self.template.size)[:] = self.template
         if self.stamped:
@@ -222,3 +228,17 @@ class Batch:
             rec[name] = values
         data, size = rec.tobytes(), self.template.size
         return [data[i:i + size] for i in range(0, n * size, size)]
+
+    def _one(self, stamp_ns, columns: dict) -> bytes:
+        """:meth:`encode` of one message: the same bytes, without the record array."""
+        data = bytearray(self.template.data)
+        if self.stamped:
+            sec, nanosec = divmod(int(np.asarray(stamp_ns).reshape(-1)[0]), 1_000_000_000)
+            _SEC_NANOSEC.pack_into(data, self._stamp_at, sec, nanosec)
+        for name, values in columns.items():
+            at, packer = self._packs[name]
+            packer.pack_into(data, at, *np.asarray(values, dtype=float).reshape(-1).tolist())
+        return bytes(data)
+
+
+_SEC_NANOSEC = struct.Struct("<iI")

@@ -121,6 +121,22 @@ def integrate(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: float 
     return x_end[0], samples[:, 0]
 
 
+def march_piece(system: PolynomialSystem, x: np.ndarray, n_steps: int, dt: float,
+                record_every: int, inputs: np.ndarray | None = None,
+                backend: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`integrate` without its checks, for a march continued piece by piece from
+    states it produced (the step guard's stretches): ``x`` (n,) finite, ``inputs`` None
+    or (rows, m) finite, one row per output step."""
+    ops = _operators([system], dt)
+    x = x[None].copy()
+    _, samples = advance(ops, _ONE_CASE, x, n_steps, record_every, backend,
+                         inputs=None if inputs is None else inputs[:, None], hold=record_every)
+    return x[0], samples[:, 0]
+
+
+_ONE_CASE = np.zeros(1, dtype=np.int64)
+
+
 def integrate_batch(systems: list[PolynomialSystem], x0: np.ndarray, n_steps: int,
                     dt: float = 0.05, record_every: int = 1, *, inputs=None,
                     backend: str | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -32,6 +32,7 @@ whole number of SIMD lanes with zero rows, which adds exact zeros only.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -96,6 +97,11 @@ class StepOperators:
     def inputs(self) -> int:
         """Number of inputs."""
         return self.hu.shape[1]
+
+    @cached_property
+    def shape(self) -> tuple:
+        """(n, w, k, powers): what a compiled kernel is specialised to, inputs aside."""
+        return (self.n, self.m_t.shape[2], self.springs, tuple(int(pw) for pw in self.powers))
 
     def extend(self, cases: np.ndarray, x: np.ndarray) -> np.ndarray:
         """X of the states ``x`` (len(cases), n)."""
@@ -186,8 +192,7 @@ def advance(ops: StepOperators, cases: np.ndarray, x: np.ndarray, n_steps: int,
                              f"got {inputs.shape}")
     big_x = ops.extend(cases, x[cases])
     if check_backend(backend) == "numba":
-        kernel = _compiled(ops.n, ops.m_t.shape[2], ops.springs,
-                           tuple(int(pw) for pw in ops.powers), inputs.shape[2] > 0)
+        kernel = _compiled(*ops.shape, inputs.shape[2] > 0)
         kernel(ops.m_t, ops.h1, ops.h2, ops.pg, ops.coeffs, cases, big_x, n_steps, every,
                samples, peaks, ops.hu, ops.pb, inputs, hold)
     else:

@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from ..model.system import ALPHA, PolynomialSystem
+from .heun import march_piece
 
 SAFETY = 0.9
 """Fraction of the region's largest stable step the march uses."""
@@ -271,8 +272,6 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
     last of the k < n_steps samples. StabilityError when the amplitude needs more than
     MAX_SUBSTEPS (or, with a strict guard, as soon as m > 1 would be needed).
     """
-    from .heun import integrate
-
     guard = guard or StepGuard(system, dt)
     x = np.array(x0, dtype=float)
     if inputs is not None:
@@ -288,8 +287,8 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
             exc.samples = samples[:pos]
             raise
         with np.errstate(over="ignore", invalid="ignore"):
-            x_end, s = integrate(system, x, k * m, dt / m, record_every=m, backend=backend,
-                                 inputs=None if inputs is None else inputs[pos:pos + k])
+            x_end, s = march_piece(system, x, k * m, dt / m, m, backend=backend,
+                                   inputs=None if inputs is None else inputs[pos:pos + k])
             inside = (np.abs(system.reconstruct(s)) <= bound).all(axis=1)   # NaN: outside
         first_out = k if inside.all() else int(np.argmin(inside))
         reached = np.maximum(spring_amplitude(system, s[:first_out]), start)
@@ -311,9 +310,9 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
         guard.substeps(reached, span=k * dt)
         if first_out < k:                                    # the solution's own growth
             return s[first_out], samples[:pos + first_out + 1], used
-        x, pos, start, stretch, outside = x_end, pos + k, spring_amplitude(system, x_end), \
-            STRETCH, False
-        least = 1
+        x, pos, stretch, outside, least = x_end, pos + k, STRETCH, False, 1
+        if pos < n_steps:
+            start = spring_amplitude(system, x)
     return x, samples, used
 
 

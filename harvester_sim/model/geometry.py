@@ -136,18 +136,17 @@ class SectionGeometry:
     """Everything needed to draw the section at one state (drawing-plane coordinates).
 
     ``main`` and ``flap`` are the placements of the two rigid parts (origins at the
-    elastic axis and at the hinge); ``main_outline`` and ``flap_outline`` the placed
-    polygons of ``shape`` (computed when first read: the markers draw the body-frame
-    shape at the placement instead); ``transducer`` the polyline of the transducer on its degree of freedom
-    (None without one), from its fixed end to its moving end; ``voltage`` its v.
+    elastic axis and at the hinge); ``transducer`` the polyline of the transducer on its
+    degree of freedom (None without one), from its fixed end to its moving end;
+    ``voltage`` its v. The placed polygons of ``shape`` (``main_outline``,
+    ``flap_outline``) and the leading and trailing edges are computed when first read:
+    the markers draw the body-frame shape at the placement instead.
     """
 
     main: Placement
     flap: Placement
-    leading_edge: np.ndarray
     elastic_axis: np.ndarray
     hinge: np.ndarray
-    trailing_edge: np.ndarray
     rest_elastic_axis: np.ndarray
     shape: Outline
     transducer: np.ndarray | None
@@ -156,6 +155,16 @@ class SectionGeometry:
     xi: float
     alpha: float
     delta: float
+
+    @cached_property
+    def leading_edge(self) -> np.ndarray:
+        """The leading edge (vertex 0 of the main part's outline)."""
+        return self.main.apply(self.shape.main[0])
+
+    @cached_property
+    def trailing_edge(self) -> np.ndarray:
+        """The trailing edge (vertex ``flap_tip`` of the flap's outline)."""
+        return self.flap.apply(self.shape.flap[self.shape.flap_tip])
 
     @cached_property
     def main_outline(self) -> np.ndarray:
@@ -168,6 +177,13 @@ class SectionGeometry:
         return self.flap.apply(self.shape.flap)
 
 
+@lru_cache(maxsize=4)
+def _zigzag_stations(coils: int, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """The zigzag's fractions along the axis and offsets across it (constant per shape)."""
+    k = np.arange(1, 2 * coils)
+    return 0.15 + 0.70 * k / (2 * coils), np.where(k % 2, 1.0, -1.0) * width
+
+
 def _zigzag(start: np.ndarray, end: np.ndarray, coils: int = 6, width: float = 0.07) -> np.ndarray:
     """A spring drawn from ``start`` to ``end``: straight leads of 15 % and ``coils``
     zigzags between them, ``width`` to each side."""
@@ -175,9 +191,7 @@ def _zigzag(start: np.ndarray, end: np.ndarray, coils: int = 6, width: float = 0
     length = float(np.hypot(*axis))
     along = axis / length if length > 0 else np.array([0.0, -1.0])
     across = np.array([-along[1], along[0]])
-    k = np.arange(1, 2 * coils)
-    f = 0.15 + 0.70 * k / (2 * coils)
-    side = np.where(k % 2, 1.0, -1.0) * width
+    f, side = _zigzag_stations(coils, width)
     middle = start + np.outer(f, axis) + np.outer(side, across)
     return np.vstack([start, start + 0.15 * axis, middle, start + 0.85 * axis, end])
 
@@ -235,9 +249,8 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     else:
         transducer = None
     return SectionGeometry(
-        main=main, flap=flap, leading_edge=main.apply((-1.0 - a, 0.0)),
-        elastic_axis=elastic_axis, hinge=hinge, trailing_edge=flap.apply((1.0 - c, 0.0)),
-        rest_elastic_axis=rest_ea, shape=outline(a, c),
+        main=main, flap=flap, elastic_axis=elastic_axis, hinge=hinge, rest_elastic_axis=rest_ea,
+        shape=outline(a, c),
         transducer=transducer, mounting=mounting, voltage=v, xi=xi, alpha=alpha, delta=delta)
 
 
