@@ -101,6 +101,7 @@ FLOOR = textwrap.dedent("""
     from visualization_msgs.msg import MarkerArray
     from harvester_sim.live.parameters import defaults
     from harvester_sim.logs.cdr import serialize
+    from harvester_sim.march.block_march import LCO_KEYS
     from harvester_sim.logs.writer import McapLogger, type_name
     from harvester_sim.ros import messages
     from harvester_sim.ros.markers import SectionMarkers
@@ -124,7 +125,7 @@ FLOOR = textwrap.dedent("""
     samples = SampleEncoder().encode(full, None, 70.0 * times, times, 0.2, 1.0)
     markers = SectionMarkers("nfom")
     frames = [markers.serialized(x, case, t) for x, t in zip(full[:60], times)]
-    estimate = {k: 1.0 for k in messages.MEASURED_KEYS} | {"settled": True, "status": "settled"}
+    estimate = {k: 1.0 for k in LCO_KEYS} | {"settled": True, "status": "settled"}
     lco = serialize(messages.lco(estimate, {"model": "nfom", **case, "tau": 1.0}))
     status = messages.status("harvester_sim: march", "ok", "running",
                              {f"key{i}": 1.0 for i in range(30)})
