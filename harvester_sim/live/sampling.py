@@ -80,11 +80,13 @@ class Sampler:
             j = min(max(first, guess), last)
             while j > first and self.covered(start, step, j - 1) > instant:
                 j -= 1
-            while self.covered(start, step, j) <= instant:
+            count_j = self.covered(start, step, j)
+            while count_j <= instant:
                 j += 1
+                count_j = self.covered(start, step, j)
             if start + step * j > self.last:
                 positions.append(j - first)
                 self.last = start + step * j
-            instant = self.covered(start, step, j)
+            instant = count_j
         self.taken = max(self.taken, end)
         return np.array(positions, dtype=np.int64)
