@@ -17,6 +17,8 @@ from pathlib import Path
 SMOKE = os.environ.get("BENCH_SMOKE") == "1"   # make bench-smoke: tiny sizes, every figure
 SECONDS = 2.0 if SMOKE else float(os.environ.get("BENCH_MARKERS_SECONDS", "15"))
 FRAME_ROUNDS = 100 if SMOKE else 2000
+NAMESPACE = "/bench_markers"    # its own topics and reports beside another benchmark's sim
+NODE = f"{NAMESPACE}/harvester_sim"
 
 
 def run_node(params: dict, seconds: float) -> dict:
@@ -27,7 +29,7 @@ def run_node(params: dict, seconds: float) -> dict:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    args = [str(Path(sys.prefix) / "bin" / "sim"), "--ros-args"]
+    args = [str(Path(sys.prefix) / "bin" / "sim"), "--ros-args", "-r", f"__ns:={NAMESPACE}"]
     for k, v in {"log_path": "''", **params}.items():
         args += ["-p", f"{k}:={v}"]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -38,7 +40,7 @@ def run_node(params: dict, seconds: float) -> dict:
 
     def on_diag(msg):
         for status in msg.status:
-            if status.name == "harvester_sim: march":
+            if status.name == "harvester_sim: march" and status.hardware_id == NODE:
                 latest.update({kv.key: kv.value for kv in status.values})
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
     executor = SingleThreadedExecutor(context=context)

@@ -37,8 +37,8 @@ from pathlib import Path
 ITEMS = ("realtime", "fast", "fleet")
 """What ``bench/node.py [item ...]`` measures (all three by default)."""
 SMOKE = os.environ.get("BENCH_SMOKE") == "1"
-WINDOW = 3.0 if SMOKE else 60.0          # seconds of a CPU or rate measurement
-WARM_UP = 1.0 if SMOKE else 10.0         # seconds after the first report before measuring
+WINDOW = 2.0 if SMOKE else 60.0          # seconds of a CPU or rate measurement
+WARM_UP = 0.5 if SMOKE else 10.0         # seconds after the first report before measuring
 FLEET = 2 if SMOKE else 10
 FLEET_SECONDS = 6.0 if SMOKE else 300.0
 ROOT = Path(__file__).resolve().parent.parent

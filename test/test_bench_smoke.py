@@ -23,5 +23,5 @@ def test_every_benchmark_runs_and_prints_its_figures(ros_env):
         assert f"== {name}: exit 0" in out
     node = out.split("== node.py\n", 1)[1]
     for figure in ("% of a core (budget 5 %)", "node / probe", "node / ceiling",
-                   "node / bare", "missed deadlines (budget 0)", "MB resident in all"):
+                   "node / floor", "node / bare", "missed deadlines (budget 0)", "MB resident in all"):
         assert figure in node, figure
