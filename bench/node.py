@@ -12,7 +12,8 @@
    0.7 of the ceiling). ``sim`` at real_time_factor 0 with the log (nfom, U* = 7), its
    steps per second from its /diagnostics, beside the ceiling: a bare rclpy process that
    publishes and logs the same four messages per sample (ready CDR bytes, the same
-   logger) as fast as it can. Then with ``log_path: ''`` beside ``LiveMarch.advance`` alone.
+   logger) as fast as it can. Then with ``log_path: ''`` beside ``LiveMarch.advance`` alone
+   and beside the same bare process publishing without the log.
 3. **A fleet** (budget: 0 missed deadlines, every due sample). FLEET harvesters at the
    defaults, each namespaced (``-r __ns:=/wingN``), for FLEET_SECONDS at real time; another
    process receives every wing's ``joint_states``; the total CPU and memory.
@@ -167,7 +168,7 @@ CEILING = textwrap.dedent("""
     from rclpy.qos import QoSProfile
     from harvester_sim.logs.writer import McapLogger, type_name
     from harvester_sim.ros.samples import TOPICS, SampleEncoder
-    seconds, batch = float(sys.argv[1]), 100
+    seconds, batch, logged = float(sys.argv[1]), 100, sys.argv[2] == "log"
     rclpy.init()
     node = rclpy.create_node("bench_ceiling")
     qos = QoSProfile(depth=100)
@@ -186,7 +187,8 @@ CEILING = textwrap.dedent("""
             for i, ns in enumerate(np.rint(1e9 * times).astype(np.int64).tolist()):
                 for pub, data in zip(pubs, encoded):
                     pub.publish(data[i])
-                    log.write_serialized(pub.topic_name, data[i], ns)
+                    if logged:
+                        log.write_serialized(pub.topic_name, data[i], ns)
             samples += batch
         rate = samples / (time.perf_counter() - start)
         cpu = (time.process_time() - cpu) / samples
@@ -420,11 +422,16 @@ def report_real_time(r: dict) -> None:
 
 
 def report_fast(tmp: str, diagnostics: Diagnostics) -> None:
-    proc = start([sys.executable, "-c", CEILING, str(WINDOW)], stdout=subprocess.PIPE)
-    ceiling, ceiling_cpu = map(float, proc.communicate()[0].split())
+    def ceiling_of(log: str) -> tuple[float, float]:
+        proc = start([sys.executable, "-c", CEILING, str(WINDOW), log], stdout=subprocess.PIPE)
+        rate, cpu = map(float, proc.communicate()[0].split())
+        return rate, cpu
+
+    ceiling, ceiling_cpu = ceiling_of("log")
     logged, logged_cpu = fast(tmp, diagnostics, "fast_logged")
     bare = bare_march()
     unlogged, _ = fast(tmp, diagnostics, "fast_unlogged", "-p", "log_path:=''")
+    publishing, _ = ceiling_of("nolog")
     per_sample = 7.0 * 10.0 / 50.0 / 0.05      # steps per sample at the defaults
     print(f"\n2. as fast as possible (nfom, U* = 7, markers off), {WINDOW:g} s")
     print(f"   node, MCAP log     {logged:9.0f} steps/s = {logged / per_sample:7.0f} "
@@ -437,6 +444,9 @@ def report_fast(tmp: str, diagnostics: Diagnostics) -> None:
           f"{ceiling_cpu / (logged_cpu * per_sample):.2f} in CPU a sample (budget 0.7)")
     print(f"   node, log disabled {unlogged:9.0f} steps/s   bare LiveMarch.advance "
           f"{bare:9.0f} steps/s   node / bare {unlogged / bare:.2f}")
+    print(f"   ceiling, no log    {publishing * per_sample:9.0f} steps/s: bare rclpy publishing "
+          f"the same messages   node, log disabled / it "
+          f"{unlogged / per_sample / publishing:.2f}")
     print(f"   {load()}")
 
 
