@@ -13,6 +13,7 @@ module; a section offset along X sets NFOM and NROM side by side.
 from __future__ import annotations
 
 import math
+import struct
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
@@ -185,31 +186,47 @@ class SectionMarkers:
         if layout != self._layout:
             self._apply(frame)
             self._template, self._layout = Template(self.array), layout
+            self._at = _offsets(self._template, len(self.array.markers))
             return self._template.bytes()
-        t, s = self._template, frame["stamp"]
-        for i in range(len(self.array.markers)):
-            t.pack(("markers", i, "header", "stamp", "sec"), "iI", s.sec, s.nanosec)
+        data, at, s = self._template.data, self._at, frame["stamp"]
+        for offset in at["stamps"]:
+            _STAMP.pack_into(data, offset, s.sec, s.nanosec)
         for mids, placement in (((MAIN_FILL, MAIN_EDGE), frame["main"]),
                                 ((FLAP_FILL, FLAP_EDGE), frame["flap"])):
             (px, pz), q = placement.origin, placement.quaternion
             for mid in mids:
-                t.pack(("markers", mid, "pose", "position", "x"), "7d",
-                       float(px), 0.0, float(pz), *map(float, q))
-        for mid in (ELASTIC_AXIS, HINGE):
-            px, pz = frame[{ELASTIC_AXIS: "elastic_axis", HINGE: "hinge"}[mid]]
-            t.pack(("markers", mid, "pose", "position", "x"), "3d", float(px), 0.0, float(pz))
-        _pack_points(t, PLUNGE, frame["plunge"])
+                _POSE.pack_into(data, at[mid], float(px), 0.0, float(pz), *map(float, q))
+        for mid, point in ((ELASTIC_AXIS, frame["elastic_axis"]), (HINGE, frame["hinge"])):
+            _POSITION.pack_into(data, at[mid], float(point[0]), 0.0, float(point[1]))
+        _pack_points(data, at["plunge"], frame["plunge"])
         if transducer is not None:
-            _pack_points(t, TRANSDUCER, transducer[0])
+            _pack_points(data, at["transducer"], transducer[0])
             c = transducer[1]
-            t.pack(("markers", TRANSDUCER, "color", "r"), "4f", c.r, c.g, c.b, c.a)
+            _COLOUR.pack_into(data, at["colour"], c.r, c.g, c.b, c.a)
         label = frame["label"].encode()
-        start = t.at[("markers", LABEL, "text")] + 4
-        t.data[start:start + len(label)] = label
-        return t.bytes()
+        data[at["label"]:at["label"] + len(label)] = label
+        return self._template.bytes()
 
 
-def _pack_points(template: Template, mid: int, points) -> None:
-    """Write the (X, Z) ``points`` of marker ``mid`` (Y = 0) into ``template``."""
+_STAMP, _POSE, _POSITION, _COLOUR = (struct.Struct(f) for f in ("<iI", "<7d", "<3d", "<4f"))
+
+
+def _offsets(template: Template, markers: int) -> dict:
+    """Where a frame writes in ``template``: each marker's stamp, the poses and positions
+    by marker id, the points of the plunge arrow and the transducer, its colour, the
+    label's characters."""
+    at = template.at
+    out = {"stamps": [at[("markers", i, "header", "stamp", "sec")] for i in range(markers)],
+           "plunge": at[("markers", PLUNGE, "points")],
+           "transducer": at.get(("markers", TRANSDUCER, "points")),
+           "colour": at[("markers", TRANSDUCER, "color", "r")],
+           "label": at[("markers", LABEL, "text")] + 4}        # after the length
+    for mid in (MAIN_FILL, MAIN_EDGE, FLAP_FILL, FLAP_EDGE, ELASTIC_AXIS, HINGE):
+        out[mid] = at[("markers", mid, "pose", "position", "x")]
+    return out
+
+
+def _pack_points(data: bytearray, offset: int, points) -> None:
+    """Write the (X, Z) ``points`` (Y = 0) as the Point sequence's elements at ``offset``."""
     xyz = [c for p in points for c in (float(p[0]), 0.0, float(p[1]))]
-    template.pack(("markers", mid, "points"), f"{len(xyz)}d", *xyz)
+    struct.pack_into(f"<{len(xyz)}d", data, offset, *xyz)
