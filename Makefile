@@ -10,11 +10,14 @@ ROS_ENV = ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
           ROS_LOG_DIR=$${ROS_LOG_DIR:-$$(mktemp -d $(TMP)/harvester_sim_roslog.XXXXXX)} \
           AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 
-# The suite on two workers (pytest-xdist): each test module is a group of its own, the
-# modules that measure time share the group "serial" (test/conftest.py); a run uses the
-# domain ids ROS_DOMAIN_ID .. ROS_DOMAIN_ID + 9, split among the workers.
-WORKERS ?= 2
-PYTEST   = $(BIN)/python -m pytest -q test -n $(WORKERS) --dist loadgroup --durations=30
+# The suite on three workers (pytest-xdist) for two cores: each test module is a group of
+# its own, the modules that measure time share the group "serial", the soak (three minutes,
+# mostly waiting) has one of its own (test/conftest.py), handed out longest first in the
+# order conftest.py gives (--no-loadscope-reorder); a run uses the domain ids
+# ROS_DOMAIN_ID .. ROS_DOMAIN_ID + 9, split among the workers.
+WORKERS ?= 3
+PYTEST   = $(BIN)/python -m pytest -q test -n $(WORKERS) --dist loadgroup \
+           --no-loadscope-reorder --durations=30
 
 .PHONY: run test test-stress soak bench bench-smoke paper docs venv dev clean
 

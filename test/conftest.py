@@ -2,9 +2,16 @@
 
 Parallel runs (pytest-xdist, ``make test``): every test module is one xdist group, so a
 module's fixtures are built once, on one worker, and modules run side by side. A module
-that measures time (pacing, latency, loops through DDS, the soak) declares
+that measures time (pacing, latency, loops through DDS) declares
 ``pytestmark = pytest.mark.serial``: all such modules form the group ``serial``, run one
-after another on a single worker.
+after another on a single worker. A test or module may name its own group
+(``pytest.mark.xdist_group``): the soak, three minutes mostly waiting, runs in a group of
+its own beside the serial one.
+
+The groups are handed to the workers longest first (``--no-loadscope-reorder`` keeps this
+order): the soak, the serial group, the groups with tests marked ``slow``, those with
+tests between processes (``ros``), the rest. At the end of a parallel run each worker's
+busy time and the slowest groups are printed, so that the critical path stays visible.
 """
 from __future__ import annotations
 
@@ -13,6 +20,7 @@ import itertools
 import os
 import sys
 import tempfile
+from collections import defaultdict
 from pathlib import Path
 
 import pytest
@@ -23,21 +31,64 @@ DOMAIN_SPAN = int(os.environ.get("HARVESTER_SIM_TEST_DOMAINS", "10"))
 MAX_DOMAIN_ID = 232
 """The largest domain id Fast DDS maps to ports."""
 SERIAL = "serial"
+SOAK = "soak"
 
 
 def pytest_collection_modifyitems(config, items):
-    """The xdist group of each test: ``serial`` if marked so, else its module (set before
-    pytest-xdist's own hook, which reads the group, runs last). Longest first, so that the
-    short ones fill the workers at the end: the serial group, then the modules with tests
-    between processes (marked ``ros``), then the rest."""
-    between = {item.module.__name__ for item in items if item.get_closest_marker("ros")}
+    """The xdist group of each test: its own if it names one, ``serial`` if marked so, else
+    its module (set before pytest-xdist's own hook, which reads the group, runs last); then
+    the items ordered by :func:`_rank` of their group, longest first, so that the short
+    groups fill the workers at the end."""
     for item in items:
-        if item.get_closest_marker(SERIAL):
-            item.add_marker(pytest.mark.xdist_group(SERIAL))
-        elif not item.get_closest_marker("xdist_group"):
-            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
-    items.sort(key=lambda item: (item.get_closest_marker(SERIAL) is None,
-                                 item.module.__name__ not in between))
+        if not item.get_closest_marker("xdist_group"):
+            group = SERIAL if item.get_closest_marker(SERIAL) else item.module.__name__
+            item.add_marker(pytest.mark.xdist_group(group))
+        item.user_properties.append(("xdist_group", _group(item)))
+    ranks: dict = {}
+    for item in items:
+        group = _group(item)
+        ranks[group] = min(ranks.get(group, 4), _rank(item, group))
+    items.sort(key=lambda item: ranks[_group(item)])
+
+
+def _group(item) -> str:
+    return str(item.get_closest_marker("xdist_group").args[0])
+
+
+def _rank(item, group: str) -> int:
+    """0 the soak, 1 the serial group, 2 a slow test, 3 a test between processes, 4 the
+    rest: a group's rank is the smallest of its tests'."""
+    if group == SOAK:
+        return 0
+    if group == SERIAL:
+        return 1
+    if item.get_closest_marker("slow"):
+        return 2
+    return 3 if item.get_closest_marker("ros") else 4
+
+
+_busy: dict = defaultdict(float)       # worker -> seconds of setup, call and teardown
+_groups: dict = defaultdict(float)     # xdist group -> seconds
+
+
+def pytest_runtest_logreport(report):
+    """Add up, in the controller of a parallel run, where the time of each report went."""
+    worker = getattr(report, "node", None)
+    if worker is None:
+        return
+    _busy[worker.gateway.id] += report.duration
+    _groups[dict(report.user_properties).get("xdist_group", "?")] += report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Each worker's busy seconds and the slowest groups (the critical path of the run)."""
+    if not _busy:
+        return
+    write = terminalreporter.write_line
+    terminalreporter.section("seconds per worker and per xdist group")
+    write("busy: " + ", ".join(f"{w} {s:.0f} s" for w, s in sorted(_busy.items())))
+    for group, seconds in sorted(_groups.items(), key=lambda kv: -kv[1])[:15]:
+        write(f"{seconds:8.1f} s  {group}")
 
 
 def worker_domains(base: int, span: int, worker: int, workers: int) -> list[int]:

@@ -7,9 +7,12 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 
 
+@pytest.mark.slow
 def test_every_benchmark_runs_and_prints_its_figures(ros_env):
     run = subprocess.run([sys.executable, str(ROOT / "bench" / "run.py"), "--smoke"],
                          env=ros_env, capture_output=True, text=True, timeout=600, cwd=ROOT)

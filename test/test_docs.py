@@ -15,6 +15,7 @@ PAGES = ("index", "getting_started", "node", "controllers", "logs", "visualizati
          "model", "march", "orbits", "validation", "performance", "layout", "api")
 
 
+@pytest.mark.slow
 def test_the_docs_build_without_a_warning(tmp_path):
     pytest.importorskip("sphinx", reason="sphinx is not installed (requirements-dev.txt)")
     shutil.copytree(ROOT / "doc", tmp_path / "doc", ignore=shutil.ignore_patterns(

@@ -90,6 +90,7 @@ def tracked(probe, diagnostics, lco, optimum):
     return tau, after
 
 
+@pytest.mark.slow
 def test_tracks_the_optimum_and_follows_a_new_u_star(nodes, probe, tmp_path, optima):
     log = tmp_path / "mppt.mcap"
     sim = nodes({**HARVESTER, "log_path": str(log)})

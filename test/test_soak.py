@@ -7,7 +7,9 @@ import pytest
 
 import soak
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.serial]
+# a group of its own (test/conftest.py), beside the serial one: its node takes about 15 % of
+# a core, so the three minutes of waiting hold up no other test
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.xdist_group("soak")]
 pytest.importorskip("rclpy")
 
 

@@ -82,6 +82,7 @@ def test_every_sub_command_runs_without_numba_and_agrees(small_log, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("without_numba_paper")     # beside the sub-commands, not after them
 def test_paper_quick_runs_without_numba(tmp_path):
     code = BLOCK + "from harvester_sim.cli.main import main; sys.exit(main(sys.argv[1:]))"
     done = subprocess.run([sys.executable, "-c", code, "paper", "--quick", "--out",
