@@ -41,8 +41,10 @@ run: venv  ## the live harvester node on config/harvester_sim.yaml (Ctrl-C stops
 test: dev  ## the whole test suite, its 30 slowest tests at the end
 	$(ROS_ENV) $(PYTEST) $(PYTEST_ARGS)
 
-# A busy loop pinned to one core (where taskset exists) beside the suite; the trap stops
-# it however the tests end, and the recipe keeps pytest's exit status.
+# A busy loop pinned to one core (where taskset exists) beside the suite, on two workers
+# (the loop takes the third's place); the trap stops it however the tests end, and the
+# recipe keeps pytest's exit status.
+test-stress: WORKERS = 2
 test-stress: dev  ## the whole test suite with a CPU hog on one core beside it
 	$$(command -v taskset >/dev/null && echo taskset -c 0) $(BIN)/python -c 'while True: pass' & \
 	hog=$$!; trap 'kill $$hog 2>/dev/null' EXIT; trap 'exit 130' INT TERM; \

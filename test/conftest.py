@@ -9,8 +9,8 @@ after another on a single worker. A test or module may name its own group
 its own beside the serial one.
 
 The groups are handed to the workers longest first (``--no-loadscope-reorder`` keeps this
-order): the soak, the serial group, the groups with tests marked ``slow``, those with
-tests between processes (``ros``), the rest. At the end of a parallel run each worker's
+order): the soak, the serial group (second on the soak's worker), the groups with tests
+marked ``slow``, those with tests between processes (``ros``), the rest. At the end of a parallel run each worker's
 busy time and the slowest groups are printed, so that the critical path stays visible.
 """
 from __future__ import annotations
@@ -48,7 +48,15 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         group = _group(item)
         ranks[group] = min(ranks.get(group, 4), _rank(item, group))
-    items.sort(key=lambda item: ranks[_group(item)])
+    order = sorted(ranks, key=ranks.get)
+    # pytest-xdist hands each worker two groups at the start, in turns: the serial group
+    # goes second to the soak's worker, to follow the soak there, while the other workers
+    # keep both cores busy
+    if SERIAL in order:
+        order.remove(SERIAL)
+        order.insert(int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")), SERIAL)
+    position = {group: k for k, group in enumerate(order)}
+    items.sort(key=lambda item: position[_group(item)])
 
 
 def _group(item) -> str:

@@ -15,16 +15,29 @@ from _runlog import write_run_log
 from harvester_sim.cli.main import main
 
 BLOCK = "import sys; sys.modules['numba'] = None\n"
+FALLBACKS = {"march.kernel": "_advance_numpy", "orbits.flow": "_rk4_numpy"}
+"""The numpy fallbacks (module of harvester_sim: function) that stand for the kernels."""
 RUNNER = BLOCK + r"""
-import contextlib, io, json
+import contextlib, importlib, io, json
 from harvester_sim.cli.main import main
 from harvester_sim.march.kernel import HAVE_NUMBA
 assert not HAVE_NUMBA
+used = set()
+def counted(module, name):
+    function = getattr(module, name)
+    def call(*args, **kwargs):
+        used.add(name)
+        return function(*args, **kwargs)
+    setattr(module, name, call)
+for module, name in json.loads(sys.argv[2]).items():
+    counted(importlib.import_module("harvester_sim." + module), name)
 for argv in json.loads(sys.argv[1]):
     out, err = io.StringIO(), io.StringIO()
+    used.clear()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main(argv)
-    print(json.dumps({"argv": argv, "code": code, "out": out.getvalue(), "err": err.getvalue()}))
+    print(json.dumps({"argv": argv, "code": code, "out": out.getvalue(), "err": err.getvalue(),
+                      "fallbacks": sorted(used)}))
 """
 
 COMMANDS = [
@@ -67,16 +80,18 @@ def small_log(tmp_path_factory):
 def test_every_sub_command_runs_without_numba_and_agrees(small_log, capsys):
     commands = [c + ["--json"] for c in COMMANDS] + [["info", str(small_log), "--json"],
                                                     ["compare", str(small_log), "--json"]]
-    done = subprocess.run([sys.executable, "-c", RUNNER, json.dumps(commands)],
-                          capture_output=True, text=True, timeout=900)
+    done = subprocess.run([sys.executable, "-c", RUNNER, json.dumps(commands),
+                           json.dumps(FALLBACKS)], capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     results = [json.loads(line) for line in done.stdout.splitlines()]
     assert [r["argv"] for r in results] == commands
+    # both fallbacks ran; a command that ran neither computed what it does with numba
+    assert set().union(*(r["fallbacks"] for r in results)) == set(FALLBACKS.values())
     from harvester_sim.march.kernel import HAVE_NUMBA
     for result in results:
         assert result["code"] == 0 and "Traceback" not in result["err"], result
         blocked = json.loads(result["out"])
-        if HAVE_NUMBA:                          # the same command with the compiled kernels
+        if HAVE_NUMBA and result["fallbacks"]:  # the same command with the compiled kernels
             assert main(result["argv"]) == 0
             _close(blocked, json.loads(capsys.readouterr().out), " ".join(result["argv"][:1]))
 
