@@ -74,6 +74,16 @@ SUBSCRIBER = textwrap.dedent("""
         print(t, " ".join(map(str, stamps[t])), flush=True)
 """)
 
+SPIN = textwrap.dedent("""
+    stop = []
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+""")
+"""The end of a bench process: it serves its node until SIGINT."""
+
 PROBE = textwrap.dedent("""
     import signal, rclpy
     from rclpy.clock import Clock, ClockType
@@ -85,13 +95,7 @@ PROBE = textwrap.dedent("""
     pub = node.create_publisher(Float64, "probe_voltage", QoSProfile(depth=100))
     node.create_timer(0.02, lambda: pub.publish(Float64(data=1.0)),
                       clock=Clock(clock_type=ClockType.STEADY_TIME))
-    stop = []
-    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
-    executor = EventsExecutor()
-    executor.add_node(node)
-    while not stop:
-        executor.spin_once(timeout_sec=0.1)
-""")
+""") + SPIN
 
 FLOOR = textwrap.dedent("""
     import signal, tempfile, time
@@ -150,14 +154,7 @@ FLOOR = textwrap.dedent("""
         if i % 50 == 0:
             send(others["diagnostics"], diagnostics, ns)
     node.create_timer(0.02, on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    stop = []
-    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
-    executor = EventsExecutor()
-    executor.add_node(node)
-    while not stop:
-        executor.spin_once(timeout_sec=0.1)
-    log.close()
-""")
+""") + SPIN + "log.close()\n"
 """The middleware's floor at the defaults: a bare rclpy process that publishes and logs,
 as ready bytes, what sim sends in a second (50 samples of four messages, /clock with each,
 30 marker frames, 2 lco estimates, 1 diagnostics report), on one 20 ms timer."""
