@@ -117,6 +117,11 @@ def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, probe):
             probe.executor.spin_once(timeout_sec=0.01)
     spinner = threading.Thread(target=spin)
     spinner.start()
+    # the raw subscriber receives every topic before the client's window opens, so that
+    # the two streams overlap (discovery of the probe can take seconds on a busy machine)
+    deadline = time.monotonic() + 30.0
+    while not all(raw.values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
 
     async def run():
         client = await advertised(v.url, set(topics))
