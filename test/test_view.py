@@ -123,10 +123,28 @@ def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, probe):
     while not all(raw.values()) and time.monotonic() < deadline:
         time.sleep(0.05)
 
+    need = {topic: 20 if topic == "/markers" else 50 for topic in topics}
+
+    def overlap(client, subs, topic):
+        """(client index, raw index) of every payload the client and the raw subscriber
+        both received."""
+        got = [payload for _, payload, _ in client.data.get(subs[topic], [])]
+        where = {payload: i for i, payload in enumerate(raw[topic][:])}
+        return got, [(k, where[p]) for k, p in enumerate(got) if p in where]
+
     async def run():
         client = await advertised(v.url, set(topics))
         subs = await client.subscribe(topics)
-        await client.receive_for(4.0)
+        # the view matches its new DDS subscriptions to the node's publishers, which can
+        # take seconds on a busy machine: wait until every topic has a long common interval
+        looked = [0.0]
+
+        def long_enough():                  # looked at twice a second, not per message
+            if time.monotonic() - looked[0] < 0.5:
+                return False
+            looked[0] = time.monotonic()
+            return all(len(overlap(client, subs, t)[1]) > need[t] for t in topics)
+        await client.receive_until(long_enough, 60.0, "a common interval of every topic")
         await client.close()
         return client, subs
     try:
@@ -136,12 +154,10 @@ def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, probe):
         spinner.join()
     now = time.time_ns()
     for topic, kind in topics.items():
-        got = [payload for _, payload, _ in client.data.get(subs[topic], [])]
         # the interval both received: identical, message for message
-        where = {payload: i for i, payload in enumerate(raw[topic])}
-        both = [(k, where[p]) for k, p in enumerate(got) if p in where]
+        got, both = overlap(client, subs, topic)
         (k0, i0), (k1, i1) = both[0], both[-1]
-        assert k1 - k0 >= (20 if topic == "/markers" else 50), (topic, k0, k1)
+        assert k1 - k0 >= need[topic], (topic, k0, k1)
         assert got[k0:k1 + 1] == raw[topic][i0:i1 + 1], topic
         cls = message_class(kind)
         for payload in got:                 # every payload is a whole message of its type
@@ -285,6 +301,11 @@ def soak(start, view, tmp_path, seconds: float) -> dict:
     async def run():
         client = await advertised(v.url, expected_topics("both"))
         subs = await client.subscribe(sorted(expected_topics("both")))
+        # the window opens once the view's new DDS subscriptions deliver every stream
+        streams = [subs[f"/{m}/{t}"] for m in ("nfom", "nrom") for t in PER_MODEL
+                   if t != "lco"] + [subs["/clock"]]
+        await client.receive_until(lambda: all(client.data.get(s) for s in streams), 60.0,
+                                   "every stream")
         await client.receive_for(seconds)
         await client.close()
         return client, subs
