@@ -312,9 +312,11 @@ class LiveMarch:
                               f"{self._own_growth(name)}; the march is stopped, ~/reset "
                               "restarts it")
             x = system.reconstruct(z)
-            inside = (np.abs(x) <= bound).all(axis=1)     # NaN compares False: outside
-            if not inside.all() and int(np.argmin(inside)) < valid:
-                valid = int(np.argmin(inside))
+            # march_stable stops at its first state outside the bound: only its last can be
+            first = max(z.shape[0] - 1, 0) if substeps is None else 0
+            inside = (np.abs(x[first:]) <= bound).all(axis=1)     # NaN compares False: outside
+            if not inside.all() and first + int(np.argmin(inside)) < valid:
+                valid = first + int(np.argmin(inside))
                 why = ("is not finite" if not np.all(np.isfinite(x[valid]))
                        else f"exceeds divergence_bound = {bound:g}")
                 self.fault = (f"{name} state diverged at tau = {self.tau + dt * (valid + 1):.2f} "

@@ -105,7 +105,9 @@ class StepOperators:
 
     def extend(self, cases: np.ndarray, x: np.ndarray) -> np.ndarray:
         """X of the states ``x`` (len(cases), n)."""
-        return np.einsum("cwn,cn->cw", self.lift[cases], x)
+        # a stacked matvec: the same product per case whatever the batch (einsum's set-up
+        # costs more than the product for the live march's one case a piece)
+        return np.matmul(self.lift[cases], x[:, :, None])[:, :, 0]
 
 
 def step_operators(systems: list[PolynomialSystem], dt: float) -> StepOperators:

@@ -231,14 +231,16 @@ class StepGuard:
     def needed(self, amplitude) -> int:
         """Sub-steps amplitudes ``amplitude`` need (the guard's state unchanged; may
         exceed MAX_SUBSTEPS)."""
-        y = self._amplitude(amplitude)
-        if (y <= self.bound).all():
+        if (np.asarray(amplitude) <= self.bound).all():     # NaN compares False: checked
             return self.m
+        y = self._amplitude(amplitude)
         return substeps_for(self._spectrum(GROWTH * y)[0], self.dt)
 
     def substeps(self, amplitude, span: float = 0.0) -> int:
         """Sub-steps for spring amplitudes ``amplitude`` (k,) (or a scalar for all) reached
         over the last ``span`` of tau; the remembered amplitude fades over MEMORY_TAU."""
+        if span == 0.0 and (np.asarray(amplitude) <= self.recent).all():
+            return self.m        # nothing new to remember, so the band test holds as it did
         y = self._amplitude(amplitude)
         self.recent = np.maximum(y, self.recent * math.exp(-span / MEMORY_TAU))
         y = self.recent

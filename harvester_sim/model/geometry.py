@@ -71,6 +71,12 @@ class Placement:
         """Body-frame points (..., 2) to drawing-plane points."""
         return rotate(body_points, self.angle) + np.asarray(self.origin, dtype=float)
 
+    def point(self, px: float, pz: float) -> tuple[float, float]:
+        """One body-frame point to the drawing plane: :meth:`apply` in float arithmetic
+        (the same operations, so the same bits), for the per-frame path."""
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        return (c * px + s * pz + self.origin[0], -s * px + c * pz + self.origin[1])
+
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
         """(x, y, z, w) of the rotation about +Y, for a 3D pose."""
@@ -178,22 +184,27 @@ class SectionGeometry:
 
 
 @lru_cache(maxsize=4)
-def _zigzag_stations(coils: int, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """The zigzag's fractions along the axis and offsets across it (constant per shape)."""
+def _zigzag_stations(coils: int, width: float) -> tuple[tuple[float, float], ...]:
+    """The zigzag's (fraction along the axis, offset across it) pairs (constant per shape)."""
     k = np.arange(1, 2 * coils)
-    return 0.15 + 0.70 * k / (2 * coils), np.where(k % 2, 1.0, -1.0) * width
+    return tuple(zip((0.15 + 0.70 * k / (2 * coils)).tolist(),
+                     (np.where(k % 2, 1.0, -1.0) * width).tolist()))
 
 
-def _zigzag(start: np.ndarray, end: np.ndarray, coils: int = 6, width: float = 0.07) -> np.ndarray:
-    """A spring drawn from ``start`` to ``end``: straight leads of 15 % and ``coils``
-    zigzags between them, ``width`` to each side."""
-    axis = end - start
-    length = float(np.hypot(*axis))
-    along = axis / length if length > 0 else np.array([0.0, -1.0])
-    across = np.array([-along[1], along[0]])
-    f, side = _zigzag_stations(coils, width)
-    middle = start + np.outer(f, axis) + np.outer(side, across)
-    return np.vstack([start, start + 0.15 * axis, middle, start + 0.85 * axis, end])
+def _zigzag(start, end, coils: int = 6, width: float = 0.07) -> np.ndarray:
+    """A spring drawn from ``start`` to ``end`` ((X, Z) pairs): straight leads of 15 %
+    and ``coils`` zigzags between them, ``width`` to each side. Float arithmetic, point by
+    point: fifteen points cost less so than as arrays."""
+    (sx, sz), (ex, ez) = start, end
+    ax, az = ex - sx, ez - sz
+    length = float(np.hypot(ax, az))
+    along = (ax / length, az / length) if length > 0 else (0.0, -1.0)
+    cx, cz = -along[1], along[0]
+    points = [(sx, sz), (sx + 0.15 * ax, sz + 0.15 * az)]
+    points += [(sx + f * ax + side * cx, sz + f * az + side * cz)
+               for f, side in _zigzag_stations(coils, width)]
+    points += [(sx + 0.85 * ax, sz + 0.85 * az), (ex, ez)]
+    return np.array(points)
 
 
 def _coil(centre: np.ndarray, fixed_angle: float, moving_angle: float, n: int = 40) -> np.ndarray:
@@ -223,34 +234,34 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     offset : (X, Z) shift of the whole drawing, to set several sections side by side.
     """
     x = np.asarray(x, dtype=float).ravel()
-    if x.size < 3 or not np.all(np.isfinite(x[:3])):
+    if x.size < 3 or not all(map(math.isfinite, (xi := float(x[XI]), alpha := float(x[ALPHA]),
+                                                  delta := float(x[DELTA])))):
         raise ValueError(f"the state needs finite xi, alpha and delta, got {x[:3]!r}")
     if mounting not in MOUNTINGS + ("none",):
         raise ValueError(f"mounting must be one of {', '.join(MOUNTINGS + ('none',))}, "
                          f"got {mounting!r}")
     section = section or Section()
     a, c = section.a_h, section.c
-    xi, alpha, delta = float(x[XI]), float(x[ALPHA]), float(x[DELTA])
     v = float(x[V]) if x.size > V else 0.0
-    off = np.asarray(offset, dtype=float)
+    ox, oz = (float(o) for o in offset)
+    # the points are worked in floats (a frame is a handful of them), kept as arrays
+    ea = (ox + a, oz - xi)
+    main = Placement(ea, alpha)
+    hinge = main.point(c - a, 0.0)
+    flap = Placement(hinge, alpha + delta)
 
-    elastic_axis = off + (a, -xi)
-    main = Placement((float(elastic_axis[0]), float(elastic_axis[1])), alpha)
-    hinge = main.apply((c - a, 0.0))
-    flap = Placement((float(hinge[0]), float(hinge[1])), alpha + delta)
-
-    rest_ea = off + (a, 0.0)
+    rest_ea = (ox + a, oz + 0.0)
     if mounting == "plunge":
-        transducer = _zigzag(rest_ea + (0.0, PLUNGE_ANCHOR), elastic_axis)
+        transducer = _zigzag((rest_ea[0] + 0.0, rest_ea[1] + PLUNGE_ANCHOR), ea)
     elif mounting == "pitch":       # ground to the main part, about the elastic axis
-        transducer = _coil(elastic_axis, 0.0, alpha)
+        transducer = _coil(np.array(ea), 0.0, alpha)
     elif mounting == "flap":        # main part to the flap, about the hinge
-        transducer = _coil(hinge, alpha, alpha + delta)
+        transducer = _coil(np.array(hinge), alpha, alpha + delta)
     else:
         transducer = None
     return SectionGeometry(
-        main=main, flap=flap, elastic_axis=elastic_axis, hinge=hinge, rest_elastic_axis=rest_ea,
-        shape=outline(a, c),
+        main=main, flap=flap, elastic_axis=np.array(ea), hinge=np.array(hinge),
+        rest_elastic_axis=np.array(rest_ea), shape=outline(a, c),
         transducer=transducer, mounting=mounting, voltage=v, xi=xi, alpha=alpha, delta=delta)
 
 

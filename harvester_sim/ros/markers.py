@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 import struct
 
-from builtin_interfaces.msg import Duration
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -34,7 +35,7 @@ from ..model.geometry import (
     voltage_colour,
 )
 from ..model.parameters import Section
-from .messages import stamp
+from .messages import stamp_fields
 
 (MAIN_FILL, FLAP_FILL, MAIN_EDGE, FLAP_EDGE, REST_CHORD, ELASTIC_AXIS, HINGE, TRANSDUCER,
  PLUNGE, LABEL) = range(10)
@@ -139,19 +140,20 @@ class SectionMarkers:
     def _frame(self, x, case: dict, sim_time_s: float) -> dict:
         """What changes from one frame to the next, at full state ``x``."""
         g = section_geometry(x, case["mounting"], section=self.section, offset=self.offset)
-        frame = {"stamp": stamp(sim_time_s), "main": g.main, "flap": g.flap,
+        frame = {"stamp": stamp_fields(sim_time_s), "main": g.main, "flap": g.flap,
                  "elastic_axis": g.elastic_axis, "hinge": g.hinge,
                  "plunge": (g.rest_elastic_axis, g.elastic_axis),
                  "transducer": None, "label": section_label(self.model, case, g.voltage)}
         if g.transducer is not None:
             scale = self._voltage_scale(g.voltage, sim_time_s)
-            frame["transducer"] = (g.transducer, _colour(voltage_colour(g.voltage, scale)))
+            frame["transducer"] = (g.transducer, (*voltage_colour(g.voltage, scale), 1.0))
         return frame
 
     def _apply(self, frame: dict) -> None:
         """Set the messages' fields to ``frame``."""
+        sec, nanosec = frame["stamp"]
         for m in self.array.markers:
-            m.header.stamp = frame["stamp"]
+            m.header.stamp = Time(sec=sec, nanosec=nanosec)
         m = self.markers
         for mid in (MAIN_FILL, MAIN_EDGE):
             _set_pose(m[mid], frame["main"])
@@ -166,7 +168,7 @@ class SectionMarkers:
         else:
             transducer.action = Marker.ADD
             transducer.points = [_point(p) for p in frame["transducer"][0]]
-            transducer.color = frame["transducer"][1]
+            transducer.color = _colour(frame["transducer"][1])
         m[LABEL].text = frame["label"]
 
     def update(self, x, case: dict, sim_time_s: float) -> MarkerArray:
@@ -190,7 +192,7 @@ class SectionMarkers:
             return self._template.bytes()
         data, at, s = self._template.data, self._at, frame["stamp"]
         for offset in at["stamps"]:
-            _STAMP.pack_into(data, offset, s.sec, s.nanosec)
+            _STAMP.pack_into(data, offset, *s)
         for mids, placement in (((MAIN_FILL, MAIN_EDGE), frame["main"]),
                                 ((FLAP_FILL, FLAP_EDGE), frame["flap"])):
             (px, pz), q = placement.origin, placement.quaternion
@@ -201,8 +203,7 @@ class SectionMarkers:
         _pack_points(data, at["plunge"], frame["plunge"])
         if transducer is not None:
             _pack_points(data, at["transducer"], transducer[0])
-            c = transducer[1]
-            _COLOUR.pack_into(data, at["colour"], c.r, c.g, c.b, c.a)
+            _COLOUR.pack_into(data, at["colour"], *transducer[1])
         label = frame["label"].encode()
         data[at["label"]:at["label"] + len(label)] = label
         return self._template.bytes()
@@ -228,5 +229,7 @@ def _offsets(template: Template, markers: int) -> dict:
 
 def _pack_points(data: bytearray, offset: int, points) -> None:
     """Write the (X, Z) ``points`` (Y = 0) as the Point sequence's elements at ``offset``."""
-    xyz = [c for p in points for c in (float(p[0]), 0.0, float(p[1]))]
-    struct.pack_into(f"<{len(xyz)}d", data, offset, *xyz)
+    xz = np.asarray(points, dtype="<f8").reshape(-1, 2)
+    xyz = np.zeros((xz.shape[0], 3), dtype="<f8")
+    xyz[:, ::2] = xz
+    data[offset:offset + xyz.nbytes] = xyz.tobytes()

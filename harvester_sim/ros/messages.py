@@ -28,10 +28,15 @@ def sim_ns(sim_time_s: float) -> int:
     return round(1e9 * sim_time_s)
 
 
+def stamp_fields(sim_time_s: float) -> tuple[int, int]:
+    """(sec, nanosec) of simulated seconds, as a builtin_interfaces/Time holds them."""
+    return divmod(sim_ns(sim_time_s), 1_000_000_000)
+
+
 def stamp(sim_time_s: float) -> Time:
     """A builtin_interfaces/Time of simulated seconds."""
-    ns = sim_ns(sim_time_s)
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = stamp_fields(sim_time_s)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def float64(value: float) -> Float64:
