@@ -440,7 +440,7 @@ class LiveMarch:
         """:meth:`lco` evaluated on the history as it is."""
         t = np.concatenate([tau for tau, _ in self._history])
         x = np.concatenate([full[name] for _, full in self._history])
-        keep = t >= self.tau - self._horizon()
+        keep = slice(int(np.searchsorted(t, self.tau - self._horizon())), None)   # t increases
         case = {k: self.config[k] for k in ("chi", "r", "mounting")}
         found = settled_cycle(t[keep], x[keep], **case)
         if found["measure"] is not None and found["measure"]["period"]:
