@@ -138,16 +138,30 @@ def integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     first = max(int(np.searchsorted(t, a, "right")) - 1, 0)
     last = min(int(np.searchsorted(t, b, "left")), t.size - 1)      # t[last] >= b
     j = np.arange(first, last)                                        # intervals [t_j, t_j+1]
-    c, h = _fit(t, y, np.minimum(j, t.size - 2), 4, 1)
+    idx = _windows(t.size, j, 4, 1)[:, None] + np.arange(4)
+    h = t[j + 1] - t[j]
+    nodes = (t[idx] - t[j][:, None]) / h[:, None]           # in s = (t - t_j) / h_j
     lo = np.zeros(j.size)
     hi = np.ones(j.size)
     lo[0] = (a - t[j[0]]) / h[0]
     hi[-1] = (b - t[j[-1]]) / h[-1]
-    powers = np.arange(1, c.shape[1] + 1)
-    antider = c / powers
-    value = (np.sum(antider * hi[:, None] ** powers, axis=1)
-             - np.sum(antider * lo[:, None] ** powers, axis=1))
+    # the cubic's integral as sum_i y_i int L_i ds, L_i the Lagrange basis polynomial of
+    # node i: (s - p)(s - q)(s - r) / its value at s_i, integrated by its elementary
+    # symmetric functions e1, e2, e3 of (p, q, r) (explicit: no 4 x 4 solve per interval)
+    value = np.zeros(j.size)
+    for i in range(4):
+        p, q, r = (nodes[:, k] for k in range(4) if k != i)
+        e1, e2, e3 = p + q + r, p * q + p * r + q * r, p * q * r
+        s_i = nodes[:, i]
+        weight = (_basis_integral(hi, e1, e2, e3) - _basis_integral(lo, e1, e2, e3)) / (
+            (s_i - p) * (s_i - q) * (s_i - r))
+        value += weight * y[idx[:, i]]
     return float(np.sum(value * h))
+
+
+def _basis_integral(s, e1, e2, e3):
+    """The antiderivative s^4/4 - e1 s^3/3 + e2 s^2/2 - e3 s of (s - p)(s - q)(s - r)."""
+    return s * (s * (s * (0.25 * s - e1 / 3.0) + 0.5 * e2) - e3)
 
 
 # -- per-cycle features --------------------------------------------------------------------

@@ -57,8 +57,23 @@ ERROR_KEYS = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
 
 def _fourier_basis(theta: np.ndarray, harmonics: int) -> np.ndarray:
     """[1, cos k theta, sin k theta] for k = 1..harmonics (powers of e^{i theta})."""
-    powers = np.cumprod(np.repeat(np.exp(1j * theta)[:, None], harmonics, axis=1), axis=1)
-    return np.hstack([np.ones((theta.size, 1)), powers.real, powers.imag])
+    # the powers accumulated along the first axis: each step one product over all samples
+    powers = np.cumprod(np.broadcast_to(np.exp(1j * theta), (harmonics, theta.size)), axis=0)
+    return np.hstack([np.ones((theta.size, 1)), powers.real.T, powers.imag.T])
+
+
+_ROWS_PER_PRODUCT = 64
+"""Rows of a thin matrix per BLAS product in :func:`_crossprod`: small enough that the
+product stays on one thread (a threaded BLAS stalls on a loaded machine for these
+shapes), large enough that the products cost little more than one."""
+
+
+def _crossprod(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a^T b for tall a (m, j) and b (m, k), summed over blocks of rows."""
+    out = np.zeros((a.shape[1], b.shape[1]))
+    for i in range(0, a.shape[0], _ROWS_PER_PRODUCT):
+        out += a[i:i + _ROWS_PER_PRODUCT].T @ b[i:i + _ROWS_PER_PRODUCT]
+    return out
 
 
 def fourier_extrema(t: np.ndarray, x: np.ndarray, start: float, period: float,
@@ -72,10 +87,9 @@ def fourier_extrema(t: np.ndarray, x: np.ndarray, start: float, period: float,
     inside = inside[::max(1, int(per_period // (8 * MAX_HARMONICS)))]
     harmonics = int(max(min(MAX_HARMONICS, (inside.size / periods - 1) // 2), 1))
     design = _fourier_basis(2.0 * np.pi * (t[inside] - start) / period, harmonics)
-    # normal equations, well conditioned with >= 2 K + 1 phases a period; einsum, not a
-    # threaded BLAS product, which stalls on a loaded machine for these thin matrices
-    gram = np.einsum("ij,ik->jk", design, design)
-    coef = np.linalg.solve(gram, np.einsum("ij,ik->jk", design, x[inside]))
+    # normal equations, well conditioned with >= 2 K + 1 phases a period
+    gram = _crossprod(design, design)
+    coef = np.linalg.solve(gram, _crossprod(design, x[inside]))
     grid = np.linspace(0.0, 2.0 * np.pi, 64 * harmonics + 1)[:-1]
     values = np.abs(_fourier_basis(grid, harmonics) @ coef)
     # refine the largest |value| on the grid by the parabola through it and its neighbours
