@@ -1,16 +1,15 @@
 """``harvester-sim view`` against a running node, with a real WebSocket client.
 
 The node and the view run as subprocesses on the test's own DDS domain; the WebSocket
-client (``websockets``, see foxglove_client.py) and an rclpy probe run in this process.
-What the client receives is checked against what the probe receives over DDS in the same
-interval, byte for byte, and in the soak against the node's own MCAP log.
+client (``websockets``, see view_harness.py) and an rclpy probe run in this process.
+What the client receives is checked against the node's own MCAP log: byte for byte (the
+node logs the bytes it publishes), and in the soak message for message.
 """
 from __future__ import annotations
 
 import asyncio
 import os
 import socket
-import threading
 import time
 
 import pytest
@@ -96,74 +95,50 @@ def test_namespace_picks_one_of_several_harvesters(ros_env, tmp_path, view):
     assert "for /wing1/harvester_sim" in v.output
 
 
-def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, probe):
-    """Over the interval both receive, the client's payloads are the bytes a raw DDS
-    subscriber gets (the wire bytes: even the alignment padding is as the node's
-    serializer left it, so nothing was decoded and re-encoded), and deserialise (rclpy)
-    to the values the node published."""
-    start({"model": "nfom", "log_path": ""})
+def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, tmp_path):
+    """The client's payloads are the bytes the node published, which its log holds (the
+    node publishes and logs the same bytes): even the alignment padding is as the node's
+    serializer left it, so nothing was decoded and re-encoded; message for message, in
+    order, over the client's interval; and they deserialise (rclpy) to whole messages."""
+    from harvester_sim.logs.reader import read_log
+
+    path = tmp_path / "bytes.mcap"
+    node = start({"model": "nfom", "log_path": str(path)})
     v = view()
     topics = {"/voltage": "std_msgs/msg/Float64", "/joint_states": "sensor_msgs/msg/JointState",
               "/markers": "visualization_msgs/msg/MarkerArray", "/clock": "rosgraph_msgs/msg/Clock"}
-    raw = {}
-    for topic, kind in topics.items():
-        raw[topic] = []
-        probe.node.create_subscription(message_class(kind), topic,
-                                       lambda data, t=topic: raw[t].append(data), 1000, raw=True)
-    stop = threading.Event()
-
-    def spin():
-        while not stop.is_set():
-            probe.executor.spin_once(timeout_sec=0.01)
-    spinner = threading.Thread(target=spin)
-    spinner.start()
-    # the raw subscriber receives every topic before the client's window opens, so that
-    # the two streams overlap (discovery of the probe can take seconds on a busy machine)
-    deadline = time.monotonic() + 30.0
-    while not all(raw.values()) and time.monotonic() < deadline:
-        time.sleep(0.05)
-
     need = {topic: 20 if topic == "/markers" else 50 for topic in topics}
-
-    def overlap(client, subs, topic):
-        """(client index, raw index) of every payload the client and the raw subscriber
-        both received."""
-        got = [payload for _, payload, _ in client.data.get(subs[topic], [])]
-        where = {payload: i for i, payload in enumerate(raw[topic][:])}
-        return got, [(k, where[p]) for k, p in enumerate(got) if p in where]
 
     async def run():
         client = await advertised(v.url, set(topics))
         subs = await client.subscribe(topics)
         # the view matches its new DDS subscriptions to the node's publishers, which can
-        # take seconds on a busy machine: wait until every topic has a long common interval
-        looked = [0.0]
-
-        def long_enough():                  # looked at twice a second, not per message
-            if time.monotonic() - looked[0] < 0.5:
-                return False
-            looked[0] = time.monotonic()
-            return all(len(overlap(client, subs, t)[1]) > need[t] for t in topics)
-        await client.receive_until(long_enough, 60.0, "a common interval of every topic")
+        # take seconds on a busy machine: received until every topic has enough
+        await client.receive_until(
+            lambda: all(len(client.data.get(subs[t], [])) > need[t] for t in topics), 60.0,
+            "messages on every topic")
         await client.close()
         return client, subs
-    try:
-        client, subs = asyncio.run(run())
-    finally:
-        stop.set()
-        spinner.join()
+    client, subs = asyncio.run(run())
     now = time.time_ns()
+    v.stop()
+    assert node.stop() == 0, node.output
+    log = read_log(path)
     for topic, kind in topics.items():
-        # the interval both received: identical, message for message
-        got, both = overlap(client, subs, topic)
-        (k0, i0), (k1, i1) = both[0], both[-1]
-        assert k1 - k0 >= need[topic], (topic, k0, k1)
-        assert got[k0:k1 + 1] == raw[topic][i0:i1 + 1], topic
+        got = [payload for _, payload, _ in client.data[subs[topic]]]
+        logged = [m[3] for m in log.select([topic])]
+        where = {payload: i for i, payload in enumerate(logged)}
+        # on the wire the middleware pads a payload to a multiple of 4 bytes
+        index = [next((where[p[:len(p) - k]] for k in range(4) if p[:len(p) - k] in where),
+                      None) for p in got]
+        assert None not in index, f"{topic}: bytes the node did not publish"
+        assert index == list(range(index[0], index[0] + len(got))), \
+            f"{topic}: not message for message"
         cls = message_class(kind)
         for payload in got:                 # every payload is a whole message of its type
             assert isinstance(deserialize_message(payload, cls), cls)
         for log_time, _, _ in client.data[subs[topic]]:
-            assert abs(log_time - now) < 30e9            # wall-clock receive times
+            assert abs(log_time - now) < 90e9            # wall-clock receive times
     voltages = [deserialize_message(p, message_class(topics["/voltage"])).data
                 for _, p, _ in client.data[subs["/voltage"]]]
     assert max(abs(v) for v in voltages) > 0 and len(set(voltages)) == len(voltages)

@@ -231,7 +231,7 @@ class StepGuard:
     def needed(self, amplitude) -> int:
         """Sub-steps amplitudes ``amplitude`` need (the guard's state unchanged; may
         exceed MAX_SUBSTEPS)."""
-        if (np.asarray(amplitude) <= self.bound).all():     # NaN compares False: checked
+        if (np.asarray(amplitude) <= self.bound).all():     # NaN fails: _amplitude raises
             return self.m
         y = self._amplitude(amplitude)
         return substeps_for(self._spectrum(GROWTH * y)[0], self.dt)

@@ -193,8 +193,8 @@ def _zigzag_stations(coils: int, width: float) -> tuple[tuple[float, float], ...
 
 def _zigzag(start, end, coils: int = 6, width: float = 0.07) -> np.ndarray:
     """A spring drawn from ``start`` to ``end`` ((X, Z) pairs): straight leads of 15 %
-    and ``coils`` zigzags between them, ``width`` to each side. Float arithmetic, point by
-    point: fifteen points cost less so than as arrays."""
+    and ``coils`` zigzags between them, ``width`` to each side. Worked point by point in
+    floats: for fifteen points that costs less than array operations."""
     (sx, sz), (ex, ez) = start, end
     ax, az = ex - sx, ez - sz
     length = float(np.hypot(ax, az))
@@ -250,9 +250,9 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     hinge = main.point(c - a, 0.0)
     flap = Placement(hinge, alpha + delta)
 
-    rest_ea = (ox + a, oz + 0.0)
+    rest_ea = (ox + a, oz)
     if mounting == "plunge":
-        transducer = _zigzag((rest_ea[0] + 0.0, rest_ea[1] + PLUNGE_ANCHOR), ea)
+        transducer = _zigzag((rest_ea[0], rest_ea[1] + PLUNGE_ANCHOR), ea)
     elif mounting == "pitch":       # ground to the main part, about the elastic axis
         transducer = _coil(np.array(ea), 0.0, alpha)
     elif mounting == "flap":        # main part to the flap, about the hinge
