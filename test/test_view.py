@@ -95,6 +95,28 @@ def test_namespace_picks_one_of_several_harvesters(ros_env, tmp_path, view):
     assert "for /wing1/harvester_sim" in v.output
 
 
+def test_a_subscription_before_its_topic_is_recorded_is_served():
+    """A client may subscribe to a channel between its advertisement and the moment the
+    view records the channel's topic (a busy machine, a fast client): the subscription
+    waits for the topic instead of being dropped."""
+    import collections
+    import threading
+    from types import SimpleNamespace
+
+    from harvester_sim.ros.view import ViewServer
+
+    server = ViewServer.__new__(ViewServer)           # the bookkeeping alone, no server
+    server._lock, server._changed = threading.Lock(), threading.Event()
+    server._clients, server._by_id = collections.defaultdict(set), {}
+    client, channel = SimpleNamespace(id=1), SimpleNamespace(id=7)
+    server.on_subscribe(client, channel)
+    assert server._wanted_topics() == set() and server._changed.is_set()
+    server._by_id[7] = "/voltage"                     # what _discover records
+    assert server._wanted_topics() == {"/voltage"}
+    server.on_unsubscribe(client, channel)
+    assert server._wanted_topics() == set()
+
+
 def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, tmp_path):
     """The client's payloads are the bytes the node published, which its log holds (the
     node publishes and logs the same bytes): even the alignment padding is as the node's
@@ -114,9 +136,14 @@ def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, tmp_path):
         subs = await client.subscribe(topics)
         # the view matches its new DDS subscriptions to the node's publishers, which can
         # take seconds on a busy machine: received until every topic has enough
-        await client.receive_until(
-            lambda: all(len(client.data.get(subs[t], [])) > need[t] for t in topics), 60.0,
-            "messages on every topic")
+        try:
+            await client.receive_until(
+                lambda: all(len(client.data.get(subs[t], [])) > need[t] for t in topics), 60.0,
+                "messages on every topic")
+        except AssertionError as exc:
+            v.stop()
+            counts = {t: len(client.data.get(subs[t], [])) for t in topics}
+            raise AssertionError(f"{exc}: received {counts}; the view said:\n{v.output}") from None
         await client.close()
         return client, subs
     client, subs = asyncio.run(run())

@@ -83,9 +83,10 @@ class ViewServer:
         self.channels: dict[str, object] = {}           # topic -> foxglove Channel
         self.types: dict[str, str] = {}                 # topic -> pkg/msg/Type
         self._by_id: dict[int, str] = {}                # channel id -> topic
-        self._clients: dict[str, set] = collections.defaultdict(set)
+        # channel id -> subscribed client ids: by id, because a client can subscribe to a
+        # channel between its advertisement and the moment _discover records its topic
+        self._clients: dict[int, set] = collections.defaultdict(set)
         self._subscriptions: dict[str, object] = {}     # topic -> rclpy subscription
-        self._wanted: set[str] = set()
         self.forwarded: collections.Counter = collections.Counter()
         self._changed = threading.Event()               # a client (un)subscribed
         self._parameters = None
@@ -148,6 +149,7 @@ class ViewServer:
             with self._lock:
                 self.channels[topic], self.types[topic] = channel, types[0]
                 self._by_id[channel.id()] = topic
+            self._changed.set()              # a subscription may already wait for it
             self.log(f"serving {topic} ({types[0]})")
 
     def _qos_for(self, topic: str):
@@ -170,8 +172,7 @@ class ViewServer:
         if not self._changed.is_set():
             return
         self._changed.clear()
-        with self._lock:
-            wanted = set(self._wanted)
+        wanted = self._wanted_topics()
         for topic in list(self._subscriptions):
             if topic not in wanted:
                 self.node.destroy_subscription(self._subscriptions.pop(topic))
@@ -183,8 +184,17 @@ class ViewServer:
             def forward(data, channel=channel, topic=topic):
                 channel.log(data, log_time=time.time_ns())
                 self.forwarded[topic] += 1
+            qos = self._qos_for(topic)
             self._subscriptions[topic] = self.node.create_subscription(
-                kind, topic, forward, self._qos_for(topic), raw=True)
+                kind, topic, forward, qos, raw=True)
+            self.log(f"subscribed to {topic} ({qos.reliability.name.lower()}, "
+                     f"{qos.durability.name.lower()})")
+
+    def _wanted_topics(self) -> set[str]:
+        """The topics of the channels some client subscribes to, once their topic is known."""
+        with self._lock:
+            return {self._by_id[cid] for cid, clients in self._clients.items()
+                    if clients and cid in self._by_id}
 
     def _on_parameter_event(self, event) -> None:
         if event.node != self.target:
@@ -205,15 +215,8 @@ class ViewServer:
 
     def _want(self, channel, client_id: int, subscribe: bool) -> None:
         with self._lock:
-            topic = self._by_id.get(channel.id)
-            if topic is None:
-                return
-            clients = self._clients[topic]
+            clients = self._clients[channel.id]
             (clients.add if subscribe else clients.discard)(client_id)
-            if clients:
-                self._wanted.add(topic)
-            else:
-                self._wanted.discard(topic)
         self._changed.set()
 
     def _client(self):

@@ -55,5 +55,7 @@ def run(args) -> int:
         for signum, handler in previous.items():     # a caller's own handlers (pytest's)
             signal.signal(signum, handler)
     total = sum(server.forwarded.values())
-    say(f"stopped after forwarding {total} messages on {len(server.forwarded)} topics")
+    per_topic = ", ".join(f"{t} {n}" for t, n in sorted(server.forwarded.items()))
+    say(f"stopped after forwarding {total} messages on {len(server.forwarded)} topics"
+        + (f" ({per_topic})" if per_topic else ""))
     return 0
