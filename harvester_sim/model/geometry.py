@@ -249,18 +249,19 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     main = Placement(ea, alpha)
     hinge = main.point(c - a, 0.0)
     flap = Placement(hinge, alpha + delta)
+    elastic_axis, hinge_point = np.array(ea), np.array(hinge)
 
     rest_ea = (ox + a, oz)
     if mounting == "plunge":
         transducer = _zigzag((rest_ea[0], rest_ea[1] + PLUNGE_ANCHOR), ea)
     elif mounting == "pitch":       # ground to the main part, about the elastic axis
-        transducer = _coil(np.array(ea), 0.0, alpha)
+        transducer = _coil(elastic_axis, 0.0, alpha)
     elif mounting == "flap":        # main part to the flap, about the hinge
-        transducer = _coil(np.array(hinge), alpha, alpha + delta)
+        transducer = _coil(hinge_point, alpha, alpha + delta)
     else:
         transducer = None
     return SectionGeometry(
-        main=main, flap=flap, elastic_axis=np.array(ea), hinge=np.array(hinge),
+        main=main, flap=flap, elastic_axis=elastic_axis, hinge=hinge_point,
         rest_elastic_axis=np.array(rest_ea), shape=outline(a, c),
         transducer=transducer, mounting=mounting, voltage=v, xi=xi, alpha=alpha, delta=delta)
 
