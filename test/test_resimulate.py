@@ -24,9 +24,10 @@ from ros_harness import probe, start  # noqa: F401 (fixtures)
 ROUNDING = 1e-9
 
 
-def _drive(config, plan):
+def _drive(config, plan, ahead=0):
     """March ``plan`` [(steps, command or None, changes or None, reset)] with the guard,
-    as the node does; the states after every step and every record, in order."""
+    as the node does (marching ``ahead`` steps ahead); the states after every step and
+    every record, in order."""
     live = LiveMarch({**defaults(), **config})
     events, states = [], []
     for n, command, changes, reset in plan:
@@ -40,7 +41,7 @@ def _drive(config, plan):
         live.records = []
         if changes:
             events.append(("changes", changes))
-        chunk = live.advance(n)
+        chunk = live.advance(n, ahead=ahead)
         states.append(chunk.full["nfom"])
         events += [("record", r) for r in live.records]
         live.records = []
@@ -74,22 +75,44 @@ piece = st.tuples(st.integers(1, 400),
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(plan=st.lists(piece, min_size=1, max_size=12), dryden=st.booleans())
-def test_the_records_repeat_a_march_in_any_pieces(plan, dryden):
+@given(plan=st.lists(piece, min_size=1, max_size=12), dryden=st.booleans(),
+       ahead=st.sampled_from([0, 0, 37, 700]))
+def test_the_records_repeat_a_march_in_any_pieces(plan, dryden, ahead):
     plan = [(n, c, ch, reset and i % 4 == 3) for i, (n, c, ch, reset) in enumerate(plan)]
     config = {"u_star": 7.0, "gust_model": "dryden" if dryden else "none"}
-    marched, events, steps = _drive(config, plan)
+    marched, events, steps = _drive(config, plan, ahead)
     again = _repeat(config, events, steps)
     assert again.shape == marched.shape
     assert np.max(np.abs(again - marched)) <= ROUNDING
 
 
-def test_a_stiff_case_records_its_sub_steps():
-    """r = 0.001 needs 5 sub-steps at dt = 0.05 (10 at 0.1); the records carry them, and
-    marching with fewer would not repeat the run."""
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plan=st.lists(piece, min_size=1, max_size=12), dryden=st.booleans(),
+       ahead=st.sampled_from([1, 37, 700]))
+def test_steps_marched_ahead_are_the_steps_marched_then(plan, dryden, ahead):
+    """What a march hands out while it marches ahead (and drops what it marched ahead at
+    each change, command and reset) is what a march of the same pieces hands out: the
+    same steps to rounding, the same records (the turbulence and the step guard continue
+    from the last step handed out). In the cases of ``piece`` but r = 0.001 the guard keeps
+    one sub-step, so the pieces' lengths cannot change its choices."""
+    plan = [(n, c, None if ch == {"r": 0.001} else ch, reset and i % 4 == 3)
+            for i, (n, c, ch, reset) in enumerate(plan)]
+    config = {"u_star": 7.0, "gust_model": "dryden" if dryden else "none"}
+    then, then_events, then_steps = _drive(config, plan)
+    ahead_states, ahead_events, ahead_steps = _drive(config, plan, ahead)
+    assert ahead_steps == then_steps and ahead_states.shape == then.shape
+    assert np.max(np.abs(ahead_states - then)) <= ROUNDING
+    assert ahead_events == then_events           # Record and dict compare by value
+
+
+@pytest.mark.parametrize("ahead", [0, 280])
+def test_a_stiff_case_records_its_sub_steps(ahead):
+    """r = 0.001 needs 5 sub-steps at dt = 0.05 (10 at 0.1); the records carry them (also
+    marching ahead), and marching with fewer would not repeat the run."""
     config = {"u_star": 6.0, "r": 0.001, "gust_model": "dryden"}
-    plan = [(500, (0.01, 0.05), None, False), (700, None, {"dt": 0.1}, False)]
-    marched, events, steps = _drive(config, plan)
+    plan = [(500, (0.01, 0.05), None, False), (700, None, {"dt": 0.1}, False),
+            *[(28, None, None, False)] * 30]
+    marched, events, steps = _drive(config, plan, ahead)
     used = {m for kind, r in events if kind == "record" for m in r.substeps.values()}
     assert max(used) > 1, used
     assert np.max(np.abs(_repeat(config, events, steps) - marched)) <= ROUNDING

@@ -176,6 +176,11 @@ def test_a_model_that_grows_without_bound_is_diverged_not_decayed():
     live.advance(2000)
     assert live.fault and "model's own" in live.fault and "+0.0729" in live.fault
     assert live.tau == pytest.approx(64.1, abs=0.2)
+    # marching ahead in the node's pieces: the same fault, shown with its own step
+    ahead = LiveMarch({**live.config})
+    while ahead.fault is None:
+        ahead.advance(28, ahead=280)
+    assert (ahead.fault, ahead.steps, ahead.substeps) == (live.fault, live.steps, live.substeps)
 
 
 # -- live --------------------------------------------------------------------------------

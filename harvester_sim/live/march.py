@@ -45,7 +45,8 @@ after it for the interpolants there) and otherwise repeated; a response with no 
 from __future__ import annotations
 
 import collections
-from dataclasses import dataclass
+import copy
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -130,6 +131,34 @@ class Chunk:
     def __len__(self) -> int:
         return self.tau.size
 
+    def rows(self, start: int, stop: int) -> "Chunk":
+        """Steps ``start`` to ``stop`` (rows of this chunk) as a chunk of their own."""
+        part = slice(start, stop)
+        return Chunk(tau=self.tau[part], sim_time=self.sim_time[part],
+                     full={n: x[part] for n, x in self.full.items()},
+                     reduced={n: z[part] for n, z in self.reduced.items()},
+                     segment_start=self.segment_start, step_seconds=self.step_seconds,
+                     first=self.first + start)
+
+
+@dataclass
+class _Ahead:
+    """Steps marched beyond those :meth:`LiveMarch.advance` has handed out, and what the
+    march needs to continue from the last one handed out instead."""
+
+    chunk: Chunk                  # every step of the block
+    fault: str | None             # the march's fault once the last step is handed out
+    traces: dict                  # model -> [(row, count, m)]: march_stable's stretches
+    guards: dict                  # the step guards as they were before the block
+    recorded: tuple | None        # LiveMarch._recorded as of the steps handed out
+    turbulence: dict | None       # the turbulence generator's state before the block
+    records: list = field(default_factory=list)    # the block's, not yet handed out
+    handed: int = 0               # rows handed out
+
+    @property
+    def left(self) -> int:
+        return len(self.chunk) - self.handed
+
 
 class LiveMarch:
     """The real-time march (see the module docstring for the change rules).
@@ -163,6 +192,8 @@ class LiveMarch:
         self._recorded = None
         self._turbulence = self._new_turbulence()
         self._guards = self._new_guards()
+        self._ahead: _Ahead | None = None
+        self._undisturbed = 0            # steps handed out since a change dropped a block
         self.reset()
 
     # -- state -----------------------------------------------------------------
@@ -186,8 +217,16 @@ class LiveMarch:
 
     @property
     def substeps(self) -> dict[str, int]:
-        """Heun sub-steps per output step of each model at the moment."""
-        return {name: guard.m for name, guard in self._guards.items()}
+        """Heun sub-steps per output step of each model at the moment (those of the last
+        step handed out, while steps marched ahead wait)."""
+        ahead = self._ahead
+        if ahead is None:
+            return {name: guard.m for name, guard in self._guards.items()}
+        if ahead.handed == 0:
+            return {name: guard.m for name, guard in ahead.guards.items()}
+        row = ahead.handed - 1
+        return {name: next(m for pos, count, m in trace if pos <= row < pos + count)
+                for name, trace in ahead.traces.items()}
 
     def _new_guards(self) -> dict[str, StepGuard]:
         return {name: StepGuard(s, self.config["dt"]) for name, s in self.systems.items()}
@@ -201,6 +240,7 @@ class LiveMarch:
     def reset(self) -> None:
         """Back to the paper's initial condition; tau and the clock keep running forward
         (and so do the command and the turbulence: they are the air, not the wing)."""
+        self._drop_ahead(changed=True)
         self.states = {name: initial_state(s) for name, s in self.systems.items()}
         self.fault: str | None = None
         self._clear_history()
@@ -211,6 +251,8 @@ class LiveMarch:
         command = np.array(command, dtype=float).reshape(len(INPUT_NAMES))
         if not np.all(np.isfinite(command)):
             raise ValueError(f"command must be finite, got {command.tolist()}")
+        if not np.array_equal(command, self.command):
+            self._drop_ahead(changed=True)
         self.command = command
 
     def _record(self, offset: int, substeps: dict, *, force: bool = False,
@@ -244,6 +286,7 @@ class LiveMarch:
 
     def apply(self, config: dict, systems: dict | None = None) -> None:
         """Switch to ``config`` (from :meth:`candidate`) between two steps."""
+        self._drop_ahead(changed=True)
         if systems is not None:
             moved = config["mounting"] != self.config["mounting"]
             for name, new in systems.items():
@@ -282,16 +325,36 @@ class LiveMarch:
         from ..march.kernel import warm_up
         warm_up(list(self.systems.values()), self.config["dt"], inputs=True)
 
-    def advance(self, n_steps: int, substeps: dict[str, int] | None = None) -> Chunk:
+    def advance(self, n_steps: int, substeps: dict[str, int] | None = None, *,
+                ahead: int = 0) -> Chunk:
         """March ``n_steps`` steps of dt (fewer if the state diverges: then ``fault`` is set),
         with the inputs held over each step (module doc). ``substeps`` {model: m}: march
         every step as exactly m Heun sub-steps instead of the step guard's choice (to
-        repeat a logged run from its records)."""
+        repeat a logged run from its records).
+
+        ``ahead``: march up to this many steps more while at it, and hand them out to the
+        next calls (one march of many steps costs about what one of a few does). What the
+        march shows (states, times, records, history, fault) is always that of the steps
+        handed out; a change, a new command or a reset drops the steps marched ahead, and
+        the march continues from the last step handed out. Up to ``ahead`` more are marched
+        only once as many have been handed out undisturbed since the last drop, so that a
+        march changed every few steps marches no more than it hands out.
+        """
+        block = self._ahead
+        if substeps is not None or block is None or (block.left < n_steps and block.fault is None):
+            self._drop_ahead()
+            more = 0 if substeps is not None else min(ahead, self._undisturbed)
+            self._ahead = self._march(n_steps + more, substeps)
+        return self._hand_out(n_steps)
+
+    def _march(self, n_steps: int, substeps: dict[str, int] | None) -> _Ahead:
+        """March ``n_steps`` from the last step handed out, as a block to hand out."""
         if self.fault is not None:
             n_steps = 0
         dt, bound = self.config["dt"], self.config["divergence_bound"]
+        guards = {name: copy.copy(guard) for name, guard in self._guards.items()}
         u, turbulence = self._inputs(n_steps)
-        reduced, full, valid, traces = {}, {}, n_steps, {}
+        reduced, full, valid, traces, fault = {}, {}, n_steps, {}, None
         for name, system in self.systems.items():
             traces[name] = []
             try:
@@ -307,10 +370,10 @@ class LiveMarch:
             except StabilityError as exc:
                 z = exc.samples if exc.samples is not None else np.zeros((0, system.n))
                 valid = min(valid, z.shape[0])
-                self.fault = (f"{name} cannot be marched on from tau = "
-                              f"{self.tau + dt * z.shape[0]:.2f}: {exc}"
-                              f"{self._own_growth(name)}; the march is stopped, ~/reset "
-                              "restarts it")
+                fault = (f"{name} cannot be marched on from tau = "
+                         f"{self.tau + dt * z.shape[0]:.2f}: {exc}"
+                         f"{self._own_growth(name)}; the march is stopped, ~/reset "
+                         "restarts it")
             x = system.reconstruct(z)
             # march_stable stops at its first state outside the bound: only its last can be
             first = max(z.shape[0] - 1, 0) if substeps is None else 0
@@ -319,14 +382,13 @@ class LiveMarch:
                 valid = first + int(np.argmin(inside))
                 why = ("is not finite" if not np.all(np.isfinite(x[valid]))
                        else f"exceeds divergence_bound = {bound:g}")
-                self.fault = (f"{name} state diverged at tau = {self.tau + dt * (valid + 1):.2f} "
-                              f"(it {why}){self._own_growth(name)}; the march is stopped, "
-                              "~/reset restarts it")
+                fault = (f"{name} state diverged at tau = {self.tau + dt * (valid + 1):.2f} "
+                         f"(it {why}){self._own_growth(name)}; the march is stopped, "
+                         "~/reset restarts it")
             reduced[name], full[name] = z, x
         k = np.arange(1, valid + 1)
-        j = self.segment_steps + k
         chunk = Chunk(tau=self.tau + dt * k,
-                      sim_time=self.segment_start + self.step_seconds * j,
+                      sim_time=self.segment_start + self.step_seconds * (self.segment_steps + k),
                       full={n: x[:valid] for n, x in full.items()},
                       reduced={n: z[:valid] for n, z in reduced.items()},
                       segment_start=self.segment_start, step_seconds=self.step_seconds,
@@ -334,16 +396,52 @@ class LiveMarch:
         if valid < n_steps and turbulence is not None:   # drawn for the steps marched only
             self._turbulence = DrydenGenerator.from_state(turbulence)
             self._turbulence.sample(valid)
-        if substeps is None:
+        block = _Ahead(chunk, fault, traces, guards, self._recorded, turbulence)
+        if substeps is None:       # the block's records wait until their steps are handed out
+            kept, self.records = self.records, block.records
             self._record_runs(traces, valid)
+            self.records = kept
+        return block
+
+    def _hand_out(self, n_steps: int) -> Chunk:
+        """The next ``n_steps`` steps of the block (fewer where it ends on a fault), made
+        the march's own: its states, times, records and history."""
+        block = self._ahead
+        start = block.handed
+        block.handed = min(start + n_steps, len(block.chunk))
+        chunk = block.chunk.rows(start, block.handed)
+        valid = len(chunk)
         if valid:
             for name in self.systems:
-                self.states[name] = reduced[name][valid - 1].copy()
+                self.states[name] = chunk.reduced[name][valid - 1].copy()
             self._remember(chunk)
             self.tau = float(chunk.tau[-1])
             self.segment_steps += valid
             self.steps += valid
+            self._undisturbed += valid
+        while block.records and block.records[0].step < self.steps:
+            record = block.records.pop(0)
+            self.records.append(record)
+            block.recorded = (record.command, tuple(record.substeps.items()))
+        if block.left == 0:
+            self._ahead = None
+            if block.fault is not None:
+                self.fault = block.fault
         return chunk
+
+    def _drop_ahead(self, *, changed: bool = False) -> None:
+        """Forget the steps marched ahead: the guards, the records and the turbulence
+        continue from the last step handed out. ``changed``: for a change of the march
+        (the next blocks grow again from nothing)."""
+        if changed:
+            self._undisturbed = 0
+        block, self._ahead = self._ahead, None
+        if block is None:
+            return
+        self._guards, self._recorded = block.guards, block.recorded
+        if block.turbulence is not None:
+            self._turbulence = DrydenGenerator.from_state(block.turbulence)
+            self._turbulence.sample(block.handed)
 
     def _inputs(self, n_steps: int) -> tuple[np.ndarray | None, dict | None]:
         """(u for the next ``n_steps`` steps: None for u = 0, one held row, or one row per

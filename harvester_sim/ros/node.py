@@ -1,13 +1,16 @@
 """The ``sim`` node: the live harvester marched in real time, published and logged.
 
 ``ros2 run harvester_sim sim`` and ``harvester-sim node`` both run :func:`main`. One
-timer, the tick, does the work: it asks the pacer how many whole Heun steps the wall clock
-owes, marches them (``LiveMarch``) in pieces, publishing the samples that fell due
+callback, the tick, does the work: it asks the pacer how many whole Heun steps the wall
+clock owes, marches them (``LiveMarch``) in pieces, publishing the samples that fell due
 (``Sampler``) as it goes, then the clock, the markers and the periodic reports when they
-are due, and sets its own next wake-up: the wall time at which the next sample falls due
-(at least MIN_TICK and at most MAX_TICK away; back to back when unpaced). So the
-node wakes once per sample at the defaults (50 a second), not at a fixed rate, and a
-sample is published as soon as it is due. Parameter callbacks validate and build a change
+are due, and sets its own next wake-up (:attr:`HarvesterNode.next_tick`): the wall time at
+which the next sample falls due (at least MIN_TICK and at most MAX_TICK away; back to back
+when unpaced). So the node wakes once per sample at the defaults (50 a second), not at a
+fixed rate, and a sample is published as soon as it is due. :func:`main` calls the tick
+from its spin loop, which waits for the executor's events until then (a timer would wake
+the executor's timer thread as well: a third more CPU per wake-up); a node added to another
+executor ticks on a timer instead (``tick_timer=True``). Parameter callbacks validate and build a change
 (``LiveMarch.candidate``) and stage it; the tick applies staged changes before it steps.
 Everything runs in one executor thread (rclpy's EventsExecutor), so a service or a change
 is always handled between two steps, at most one tick late.
@@ -68,6 +71,8 @@ FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast a
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET         # seconds per piece when unpaced (one a tick: a piece's own cost
                             # is ~0.1 ms); the budget is overrun by at most one
+LOOKAHEAD = 0.2             # wall seconds of steps a paced tick marches ahead (handed out by
+                            # the next ticks: one march per LOOKAHEAD, not per sample)
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
@@ -85,7 +90,7 @@ TOPICS = (*SAMPLE_TOPICS, ("lco", messages.DiagnosticStatus))
 class HarvesterNode(Node):
     """Node ``harvester_sim``: topics relative to its namespace, services private."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, *, tick_timer: bool = True, **kwargs):
         # overrides become parameters first, so that each can be checked by name and type;
         # rclpy's TimeSource would log, then ignore, a use_sim_time that is not a bool:
         # _declare_parameters refuses it, in one line
@@ -104,7 +109,7 @@ class HarvesterNode(Node):
         self._errors_logged: set = set()
         self.commands = {name: Command(name, self.values[INPUT_LIMITS[name]],
                                        self.values["command_timeout"]) for name in INPUT_NAMES}
-        self._create_interfaces()
+        self._create_interfaces(tick_timer)
         self.log = self._open_log(self.values["log_path"])
         self._publish_records()
 
@@ -157,8 +162,9 @@ class HarvesterNode(Node):
                 raise ValueError(f"parameter {spec.name}: {exc}") from None
         return values
 
-    def _create_interfaces(self) -> None:
-        """Every publisher, service, parameter callback and timer of the node."""
+    def _create_interfaces(self, tick_timer: bool) -> None:
+        """Every publisher, service and parameter callback of the node, and the tick's
+        timer with ``tick_timer``."""
         several = len(self.march.systems) > 1
         self.samples = SamplePublisher(self, self.march.systems, SAMPLE_QOS)
         self.samples.scales = units.scales(self.values)
@@ -190,7 +196,9 @@ class HarvesterNode(Node):
         # steady time: with use_sim_time the node's clock would wait for the /clock it publishes
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.tick = self._guarded("the tick", self._tick)
-        self.timer = self.create_timer(MIN_TICK, self.tick, clock=steady)
+        self.next_tick = time.monotonic() + MIN_TICK
+        self.timer = (self.create_timer(MIN_TICK, self.tick, clock=steady) if tick_timer
+                      else None)
 
     def _open_log(self, path: str):
         if not path:
@@ -420,8 +428,10 @@ class HarvesterNode(Node):
                 if self._next_markers + slack < wake:
                     wake = self._next_markers
             delay = max(MIN_TICK, wake - now)
-        self.timer.timer_period_ns = round(delay * 1e9)
-        self.timer.reset()
+        self.next_tick = now + delay
+        if self.timer is not None:
+            self.timer.timer_period_ns = round(delay * 1e9)
+            self.timer.reset()
 
     @property
     def flat_out(self) -> bool:
@@ -500,11 +510,12 @@ class HarvesterNode(Node):
         # paced, what a tick owes fits one piece unless the tick is far behind; unpaced,
         # smaller pieces let the wall clock be checked a few times per tick
         piece = self.cost.steps_within(PIECE if self.pacer.unpaced else TICK_BUDGET)
+        ahead = 0 if self.pacer.unpaced else min(round(LOOKAHEAD * self.rtf / step), piece)
         marched = 0
         while owed > 0 and not self.march.fault:
             n = int(min(owed, piece))
             start = time.thread_time()
-            chunk = self.march.advance(n)
+            chunk = self.march.advance(n, ahead=ahead)
             self._publish_records()
             self._publish_samples(chunk)
             self.cost.update(n, time.thread_time() - start)
@@ -619,7 +630,7 @@ def main(args: list[str] | None = None) -> int:
                 for signum in (signal.SIGINT, signal.SIGTERM)}
     node = executor = None
     try:
-        node = HarvesterNode()
+        node = HarvesterNode(tick_timer=False)
         executor = EventsExecutor()
         executor.add_node(node)
         # what start-up built (modules, numba, the message classes) lives as long as the
@@ -637,7 +648,11 @@ def main(args: list[str] | None = None) -> int:
                     executor.spin_once(timeout_sec=0.0)
                 node.tick()
             else:
-                executor.spin_once(timeout_sec=0.1)     # the tick wakes it far sooner
+                wait = node.next_tick - time.monotonic()
+                if wait > 0.0:
+                    executor.spin_once(timeout_sec=wait)   # an event, or the tick's time
+                else:
+                    node.tick()
     except STARTUP_ERRORS as exc:     # a bad configuration, the log path included
         print(f"sim: error: {one_line(exc)}", file=sys.stderr)
         return 2
