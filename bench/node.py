@@ -6,7 +6,8 @@
    process on the same executor with one timer at the sample period (20 ms) publishing one
    Float64 to its own subscriber, and the floor: a bare rclpy process that publishes and
    logs, as ready bytes, what sim sends in the same time (the samples, /clock, the marker
-   frames, the reports), all measured in the same window. Also the node's resident memory,
+   frames, the reports), woken as sim is (its spin loop calls the tick when due), all
+   measured in the same window. Also the node's resident memory,
    and what importing it costs.
 2. **As fast as possible** (budget: 150 000 steps/s, 3x the 44 000 of the node before;
    0.7 of the ceiling). ``sim`` at real_time_factor 0 with the log (nfom, U* = 7), its
@@ -100,7 +101,6 @@ PROBE = textwrap.dedent("""
 FLOOR = textwrap.dedent("""
     import signal, tempfile, time
     import numpy as np, rclpy
-    from rclpy.clock import Clock, ClockType
     from rclpy.experimental.events_executor import EventsExecutor
     from rclpy.qos import QoSProfile
     from visualization_msgs.msg import MarkerArray
@@ -153,11 +153,24 @@ FLOOR = textwrap.dedent("""
             send(others["lco"], lco, ns)
         if i % 50 == 0:
             send(others["diagnostics"], diagnostics, ns)
-    node.create_timer(0.02, on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-""") + SPIN + "log.close()\n"
+    stop = []
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    due = time.monotonic() + 0.02
+    while not stop:      # sim's spin loop: the executor's events until the tick is due
+        wait = due - time.monotonic()
+        if wait > 0.0:
+            executor.spin_once(timeout_sec=wait)
+        else:
+            on_tick()
+            due += 0.02
+    log.close()
+""")
 """The middleware's floor at the defaults: a bare rclpy process that publishes and logs,
 as ready bytes, what sim sends in a second (50 samples of four messages, /clock with each,
-30 marker frames, 2 lco estimates, 1 diagnostics report), on one 20 ms timer."""
+30 marker frames, 2 lco estimates, 1 diagnostics report), woken as sim is: its spin loop
+calls the tick every 20 ms."""
 
 CEILING = textwrap.dedent("""
     import sys, tempfile, time

@@ -71,3 +71,53 @@ def test_marker_frames_are_the_markers_bytes(store, mounting, states, big, u_sta
         assert got == expected
     name = "visualization_msgs/msg/MarkerArray"
     assert bytes(store.serialize_cdr(store.deserialize_cdr(got, name), name)) == got
+
+
+class _Publisher:
+    def __init__(self, topic, sent):
+        self.topic_name, self.sent = topic, sent
+
+    def publish(self, data):
+        self.sent.append((self.topic_name, data))
+
+
+class _Node:
+    def __init__(self):
+        self.sent = []
+
+    def create_publisher(self, kind, topic, qos):
+        return _Publisher(topic, self.sent)
+
+
+@settings(max_examples=30, deadline=None)
+@given(model=st.sampled_from(["nfom", "both"]), pieces=st.lists(st.integers(1, 90), min_size=1,
+                                                                  max_size=12),
+       ahead=st.sampled_from([0, 50, 280]), rate=st.sampled_from([50.0, 333.0, 2000.0]))
+def test_samples_encoded_with_their_block_are_the_samples_encoded_when_due(model, pieces, ahead,
+                                                                            rate):
+    """The samples of steps marched ahead, encoded once per block when its first steps are
+    handed out (:meth:`SamplePublisher.publish_due`, as the node publishes), are the same
+    bytes in the same order as the samples encoded piece by piece as they fall due."""
+    from harvester_sim.live.march import LiveMarch
+    from harvester_sim.live.parameters import defaults
+    from harvester_sim.live.sampling import Sampler
+    from harvester_sim.ros.samples import SamplePublisher
+    sent, encodings, blocks = {}, {}, {}
+    for by_block in (False, True):
+        march = LiveMarch({**defaults(), "model": model})
+        node, sampler = _Node(), Sampler(rate, 0.0)
+        samples = SamplePublisher(node, march.systems, None)
+        encode, count, seen = samples._encode, [], []
+        samples._encode = lambda *args: count.append(1) or encode(*args)
+        for n in pieces:
+            chunk = march.advance(n, ahead=ahead)
+            if all(chunk.block is not b for b in seen):
+                seen.append(chunk.block)
+            if by_block:
+                samples.publish_due(chunk, sampler, 0.2, 1.0)
+            else:
+                samples.publish(chunk, sampler.select(chunk.segment_start, chunk.step_seconds,
+                                                      chunk.first, len(chunk)), 0.2, 1.0)
+        sent[by_block], encodings[by_block], blocks[by_block] = node.sent, len(count), len(seen)
+    assert sent[True] == sent[False] and len(sent[True]) > 0
+    assert encodings[True] <= blocks[True]             # one encoding per block at most

@@ -127,6 +127,7 @@ class Chunk:
     segment_start: float = 0.0       # sim_time[i] = segment_start + step_seconds * (first + i)
     step_seconds: float = 0.0
     first: int = 0                   # segment step number of the first step
+    block: Chunk | None = None       # the steps marched together that these were handed out of
 
     def __len__(self) -> int:
         return self.tau.size
@@ -410,6 +411,7 @@ class LiveMarch:
         start = block.handed
         block.handed = min(start + n_steps, len(block.chunk))
         chunk = block.chunk.rows(start, block.handed)
+        chunk.block = block.chunk
         valid = len(chunk)
         if valid:
             for name in self.systems:

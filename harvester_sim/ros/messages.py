@@ -84,7 +84,8 @@ def voltage(x_full) -> Float64:
 
 def power(x_full, chi: float, r: float) -> Float64:
     """Instantaneous harvested power chi v^2 / r (the integrand of Eq. (power))."""
-    return float64(chi * x_full[V] ** 2 / r)
+    v = float(x_full[V])
+    return float64(chi * (v * v) / r)       # v * v: correctly rounded (libm's pow may not be)
 
 
 def _text(value) -> str:

@@ -526,8 +526,7 @@ class HarvesterNode(Node):
                 break
         if marched:
             t = self.march.sim_time
-            stamp = messages.stamp(t)
-            self._clock_frame.pack(("clock", "sec"), "iI", stamp.sec, stamp.nanosec)
+            self._clock_frame.pack(("clock", "sec"), "iI", *messages.stamp_fields(t))
             self._publish(self.clock_pub, self._clock_frame.bytes(), t)
             self.report.marched(time.monotonic(), self.march.sim_time, self.march.steps)
         if not self.pacer.unpaced and not self.march.fault:
@@ -539,9 +538,8 @@ class HarvesterNode(Node):
 
     def _publish_samples(self, chunk) -> None:
         """Publish the first step at or after each sample instant (``Sampler``), once."""
-        chosen = self.sampler.select(chunk.segment_start, chunk.step_seconds, chunk.first,
-                                     len(chunk))
-        self.samples.publish(chunk, chosen, self.march.config["chi"], self.march.config["r"])
+        self.samples.publish_due(chunk, self.sampler, self.march.config["chi"],
+                                 self.march.config["r"])
 
     def _publish_lco(self) -> None:
         t = self.march.sim_time

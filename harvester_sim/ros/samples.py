@@ -8,6 +8,8 @@ conversions and serialisations.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ..logs.cdr import Batch
@@ -49,10 +51,10 @@ class SampleEncoder:
         v = full[:, V]
         joints, rates = full[:, XI:DELTA + 1], full[:, XI_DOT:DELTA_DOT + 1]
         if scales is None:
-            power = chi * v ** 2 / r
+            power = chi * (v * v) / r              # as messages.power, to the bit
         else:
             row = scales.row
-            power = scales.power * v ** 2
+            power = scales.power * (v * v)
             v = row[V] * v
             joints, rates = row[XI:DELTA + 1] * joints, row[XI_DOT:DELTA_DOT + 1] * rates
         position = full if z is None else np.concatenate([full, z], axis=1)
@@ -84,6 +86,7 @@ class SamplePublisher:
         self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
         self.log = None                                      # the model reuses its layout
         self.scales = None
+        self._ready = (None, {})     # (block, {segment step: bytes per model and topic})
         self.rebuild(systems)
 
     def rebuild(self, systems: dict) -> None:
@@ -94,11 +97,8 @@ class SamplePublisher:
                 self._made[q] = SampleEncoder(q)
             self.encoders[name] = self._made[q]
 
-    def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
-        """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample
-        model by model and topic by topic (the order of :data:`TOPICS`)."""
-        if not len(rows):
-            return
+    def _encode(self, chunk, rows: np.ndarray, chi: float, r: float) -> list:
+        """[(stamp ns, [(publisher, bytes)] model by model, topic by topic)] per row."""
         tau, t = chunk.tau[rows], chunk.sim_time[rows]
         encoded = []
         for name, encoder in self.encoders.items():
@@ -107,10 +107,43 @@ class SamplePublisher:
             encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r,
                                                  self.scales)))
         ns = np.rint(1e9 * t).astype(np.int64).tolist()
+        return [(stamp, [(pub, topic[i]) for pubs, topics in encoded
+                         for pub, topic in zip(pubs, topics)]) for i, stamp in enumerate(ns)]
+
+    def prepare(self, block, rows: np.ndarray, chi: float, r: float) -> None:
+        """Encode now the samples ``rows`` of ``block`` (steps marched ahead, handed out
+        later as chunks whose ``block`` it is): one encoding for a block's samples."""
+        steps = (block.first + np.asarray(rows)).tolist()
+        self._ready = (block, dict(zip(steps, self._encode(block, rows, chi, r)))
+                       if len(rows) else {})
+
+    def publish_due(self, chunk, sampler, chi: float, r: float) -> None:
+        """Publish the samples of ``chunk`` that ``sampler`` selects; the first chunk handed
+        out of a block of steps marched ahead has the block's samples encoded at once."""
+        block = chunk.block
+        if block is not None and block is not self._ready[0]:
+            start = chunk.first - block.first
+            rows = copy.copy(sampler).select(chunk.segment_start, chunk.step_seconds,
+                                             chunk.first, len(block) - start)
+            self.prepare(block, rows + start, chi, r)
+        self.publish(chunk, sampler.select(chunk.segment_start, chunk.step_seconds,
+                                           chunk.first, len(chunk)), chi, r)
+
+    def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
+        """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample
+        model by model and topic by topic (the order of :data:`TOPICS`); those
+        :meth:`prepare` encoded as they were encoded."""
+        if not len(rows):
+            return
+        block, ready = self._ready
+        samples = None
+        if chunk.block is not None and chunk.block is block:
+            samples = [ready.get(chunk.first + int(row)) for row in rows]
+        if samples is None or None in samples:
+            samples = self._encode(chunk, rows, chi, r)
         log = self.log
-        for i, stamp in enumerate(ns):
-            for pubs, data in encoded:
-                for pub, topic_data in zip(pubs, data):
-                    pub.publish(topic_data[i])
-                    if log is not None:
-                        log.write_serialized(pub.topic_name, topic_data[i], stamp)
+        for stamp, sent in samples:
+            for pub, data in sent:
+                pub.publish(data)
+                if log is not None:
+                    log.write_serialized(pub.topic_name, data, stamp)
