@@ -8,6 +8,7 @@ the command line to rounding.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -102,7 +103,15 @@ def test_steps_marched_ahead_are_the_steps_marched_then(plan, dryden, ahead):
     ahead_states, ahead_events, ahead_steps = _drive(config, plan, ahead)
     assert ahead_steps == then_steps and ahead_states.shape == then.shape
     assert np.max(np.abs(ahead_states - then)) <= ROUNDING
-    assert ahead_events == then_events           # Record and dict compare by value
+    assert len(ahead_events) == len(then_events)
+    for (kind, ahead_event), (then_kind, then_event) in zip(ahead_events, then_events):
+        assert kind == then_kind
+        if kind == "changes":
+            assert ahead_event == then_event
+        else:        # tau is a running sum (its rounding depends on the pieces): to rounding
+            assert ahead_event.tau == pytest.approx(then_event.tau, rel=0, abs=ROUNDING)
+            assert dataclasses.replace(ahead_event, tau=0.0) == dataclasses.replace(
+                then_event, tau=0.0)
 
 
 @pytest.mark.parametrize("ahead", [0, 280])

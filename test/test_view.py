@@ -8,6 +8,7 @@ node logs the bytes it publishes), and in the soak message for message.
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import socket
 import time
@@ -115,6 +116,34 @@ def test_a_subscription_before_its_topic_is_recorded_is_served():
     assert server._wanted_topics() == {"/voltage"}
     server.on_unsubscribe(client, channel)
     assert server._wanted_topics() == set()
+
+
+def test_a_subscription_refused_as_unknown_is_sent_again():
+    """The test client's answer to foxglove-sdk's advertise-then-record race: a subscription
+    refused with "Unknown channel ID" is sent again (view_harness.Client._receive)."""
+    sent = []
+
+    class Socket:
+        def __init__(self, messages):
+            self.messages = messages
+
+        async def recv(self):
+            return self.messages.pop(0)
+
+        async def send(self, text):
+            sent.append(json.loads(text))
+
+    async def run():
+        client = Client(Socket([
+            json.dumps({"op": "advertise", "channels": [{"id": 11, "topic": "/voltage"}]}),
+            json.dumps({"op": "status", "level": 2, "message": "Unknown channel ID: 11"})]))
+        await client._receive(1.0)
+        subs = await client.subscribe(["/voltage"])
+        await client._receive(1.0)
+        return subs
+    subs = asyncio.run(run())
+    again = {"op": "subscribe", "subscriptions": [{"id": subs["/voltage"], "channelId": 11}]}
+    assert sent == [again, again]
 
 
 def test_the_websocket_carries_the_nodes_cdr_bytes(start, view, tmp_path):

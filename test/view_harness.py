@@ -24,6 +24,7 @@ from ros_harness import NodeProcess
 
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 MESSAGE_DATA = 0x01
+UNKNOWN_CHANNEL = "Unknown channel ID: "     # foxglove-sdk's status for a subscription it refused
 
 
 class ViewProcess(NodeProcess):
@@ -77,6 +78,7 @@ class Client:
         self.control: list[dict] = []               # every JSON message, in order
         self.data: dict[int, list] = {}             # subscription id -> [(log_time, payload, wall)]
         self._subscriptions: dict[int, int] = {}    # subscription id -> channel id
+        self._refused: list[int] = []               # channel ids the server did not know yet
 
     @classmethod
     async def connect(cls, url: str) -> "Client":
@@ -99,15 +101,33 @@ class Client:
             elif m["op"] == "unadvertise":
                 for cid in m["channelIds"]:
                     self.channels.pop(cid, None)
+            elif m["op"] == "status" and m["message"].startswith(UNKNOWN_CHANNEL):
+                self._refused.append(int(m["message"][len(UNKNOWN_CHANNEL):]))
         elif msg[0] == MESSAGE_DATA:
             sid, log_time = struct.unpack_from("<IQ", msg, 1)
             self.data.setdefault(sid, []).append((log_time, bytes(msg[13:]), time.time_ns()))
+
+    async def _receive(self, timeout: float) -> None:
+        """Take the next message; subscribe again to a channel the server refused as unknown.
+
+        foxglove-sdk (0.30.3, and its main branch) sends a channel's advertisement before it
+        records the channel for the client (``ConnectedClient::advertise_channels``), so a
+        client that subscribes at once can be refused ("Unknown channel ID"); the channel is
+        known a moment later.
+        """
+        self._take(await asyncio.wait_for(self.ws.recv(), timeout=timeout))
+        while self._refused:
+            cid = self._refused.pop(0)
+            subs = [{"id": sid, "channelId": c} for sid, c in self._subscriptions.items()
+                    if c == cid]
+            if subs:
+                await self.send({"op": "subscribe", "subscriptions": subs})
 
     async def receive_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while (left := end - time.monotonic()) > 0:
             try:
-                self._take(await asyncio.wait_for(self.ws.recv(), timeout=left))
+                await self._receive(left)
             except asyncio.TimeoutError:
                 return
 
@@ -118,7 +138,7 @@ class Client:
             if left <= 0:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
             try:
-                self._take(await asyncio.wait_for(self.ws.recv(), timeout=left))
+                await self._receive(left)
             except asyncio.TimeoutError:
                 continue
         return value

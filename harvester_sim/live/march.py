@@ -32,6 +32,12 @@ command, the sub-steps of a model), on every change of the configuration and on 
 reset: with the logged configuration these repeat the march exactly
 (``advance(n, substeps=...)``, :mod:`harvester_sim.logs.resimulate`).
 
+``advance(n, ahead=k)`` marches up to k steps beyond the n it returns and hands them out
+to the next calls: one march of many steps costs about what a march of a few does. What
+the march shows (states, times, records, history, fault) is that of the steps handed out;
+a change, a new command or a reset drops the steps marched ahead, and the guards, the
+records and the turbulence continue from the last step handed out.
+
 The running limit-cycle estimate (:meth:`LiveMarch.lco`) applies the package's one rule
 (:func:`harvester_sim.march.measure.settled_cycle`, the same as the log comparison) to the
 recent history of the march: the last HISTORY_TAU (or HISTORY_CYCLES of the cycle last
