@@ -86,7 +86,7 @@ class SamplePublisher:
         self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
         self.log = None                                      # the model reuses its layout
         self.scales = None
-        self._ready = (None, {})     # (block, {segment step: bytes per model and topic})
+        self._ready = (None, ([], []), {})   # (block, its samples encoded, {step: index})
         self.rebuild(systems)
 
     def rebuild(self, systems: dict) -> None:
@@ -97,8 +97,8 @@ class SamplePublisher:
                 self._made[q] = SampleEncoder(q)
             self.encoders[name] = self._made[q]
 
-    def _encode(self, chunk, rows: np.ndarray, chi: float, r: float) -> list:
-        """[(stamp ns, [(publisher, bytes)] model by model, topic by topic)] per row."""
+    def _encode(self, chunk, rows: np.ndarray, chi: float, r: float) -> tuple[list, list]:
+        """(stamps in ns, [(publishers, [bytes of each row] per topic)] per model)."""
         tau, t = chunk.tau[rows], chunk.sim_time[rows]
         encoded = []
         for name, encoder in self.encoders.items():
@@ -106,22 +106,22 @@ class SamplePublisher:
             pubs = [self.pubs[name][topic] for topic, _ in TOPICS]
             encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r,
                                                  self.scales)))
-        ns = np.rint(1e9 * t).astype(np.int64).tolist()
-        return [(stamp, [(pub, topic[i]) for pubs, topics in encoded
-                         for pub, topic in zip(pubs, topics)]) for i, stamp in enumerate(ns)]
+        return np.rint(1e9 * t).astype(np.int64).tolist(), encoded
 
     def prepare(self, block, rows: np.ndarray, chi: float, r: float) -> None:
         """Encode now the samples ``rows`` of ``block`` (steps marched ahead, handed out
         later as chunks whose ``block`` it is): one encoding for a block's samples."""
         steps = (block.first + np.asarray(rows)).tolist()
-        self._ready = (block, dict(zip(steps, self._encode(block, rows, chi, r)))
-                       if len(rows) else {})
+        self._ready = (block, self._encode(block, rows, chi, r) if steps else ([], []),
+                       {step: i for i, step in enumerate(steps)})
 
     def publish_due(self, chunk, sampler, chi: float, r: float) -> None:
         """Publish the samples of ``chunk`` that ``sampler`` selects; the first chunk handed
-        out of a block of steps marched ahead has the block's samples encoded at once."""
+        out of a block of steps marched ahead (more steps than it) has the block's samples
+        encoded at once."""
         block = chunk.block
-        if block is not None and block is not self._ready[0]:
+        if (block is not None and block is not self._ready[0]
+                and chunk.first + len(chunk) < block.first + len(block)):
             start = chunk.first - block.first
             rows = copy.copy(sampler).select(chunk.segment_start, chunk.step_seconds,
                                              chunk.first, len(block) - start)
@@ -135,15 +135,17 @@ class SamplePublisher:
         :meth:`prepare` encoded as they were encoded."""
         if not len(rows):
             return
-        block, ready = self._ready
-        samples = None
+        block, (ns, encoded), index = self._ready
+        which = None
         if chunk.block is not None and chunk.block is block:
-            samples = [ready.get(chunk.first + int(row)) for row in rows]
-        if samples is None or None in samples:
-            samples = self._encode(chunk, rows, chi, r)
+            which = [index.get(chunk.first + row) for row in rows.tolist()]
+        if which is None or None in which:
+            (ns, encoded), which = self._encode(chunk, rows, chi, r), range(len(rows))
         log = self.log
-        for stamp, sent in samples:
-            for pub, data in sent:
-                pub.publish(data)
-                if log is not None:
-                    log.write_serialized(pub.topic_name, data, stamp)
+        for i in which:
+            stamp = ns[i]
+            for pubs, data in encoded:
+                for pub, topic_data in zip(pubs, data):
+                    pub.publish(topic_data[i])
+                    if log is not None:
+                        log.write_serialized(pub.topic_name, topic_data[i], stamp)
