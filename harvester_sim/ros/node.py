@@ -67,9 +67,7 @@ MAX_TICK = 0.02             # ... and the longest: staged changes and timeouts w
 TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
                             # about one tick; a paced tick's pieces are sized to it
 SWITCH_INTERVAL = 0.0005    # seconds a thread may hold the GIL while another waits (5 ms default)
-FLAT_OUT_EVENTS = 4         # events served between two ticks marching as fast as possible (an
-                            # empty spin_once(0) costs ~90 us of wall time, 35 of CPU: 20 of
-                            # them took a quarter of a 5 ms tick)
+FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast as possible
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET         # seconds per piece when unpaced (one a tick: a piece's own cost
                             # is ~0.1 ms); the budget is overrun by at most one
