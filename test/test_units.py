@@ -3,7 +3,7 @@ between u_star / flow_speed and r / load_resistance, and the per-sample SI facto
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from harvester_sim.live.parameters import BY_NAME, SI_BY_NAME, defaults
@@ -65,8 +65,12 @@ def test_si_units_set_flow_speed_and_load_and_u_star_follows():
 @settings(max_examples=100, deadline=None)
 @given(u_star=st.floats(1.0, 20.0), r=st.floats(1e-3, 1e3), b=st.floats(0.01, 1.0),
        omega_alpha=st.floats(1.0, 100.0), capacitance=st.floats(1e-9, 1e-6))
+@example(u_star=1.0, r=1000.0, b=1.0, omega_alpha=1.1, capacitance=1e-9)
+@example(u_star=20.0, r=1e-3, b=0.3, omega_alpha=1.1, capacitance=3e-9)
 def test_si_start_reproduces_the_paper_case(u_star, r, b, omega_alpha, capacitance):
-    """Started in SI from the SI image of a paper case, the node marches that case."""
+    """Started in SI from the SI image of a paper case, the node marches that case (at the
+    ends of the ranges too: r = 1000 comes back from SI as 1000.0000000000001 here, which
+    is the end)."""
     wing = {"semichord": b, "omega_alpha": omega_alpha, "capacitance": capacitance}
     paper = startup(values(u_star=u_star, r=r, **wing), {"u_star", "r"})
     si = startup(values(units="si", flow_speed=paper["flow_speed"],

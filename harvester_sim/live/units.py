@@ -24,6 +24,9 @@ CASE_KEYS = ("u_star", "chi", "r", "mounting", "omega_alpha")
 """The parameters the per-sample SI factors (:func:`scales`) depend on."""
 AGREEMENT = 1e-9
 """Relative difference under which a pair given together agrees."""
+ROUNDING = 1e-12
+"""Relative difference of a paper value worked out from SI to its range's end that is the
+end (the rounding of the scale and back)."""
 
 
 def wing_of(values: dict) -> Wing:
@@ -50,7 +53,7 @@ def startup(values: dict, given) -> dict:
                     f"{paper} {values[paper]:g} and {si} {values[si]:g} disagree with this "
                     f"wing ({si} = {values[paper] * scale:.6g}): give one of them")
         elif si in given:
-            out[paper] = values[si] / scale
+            out[paper] = _paper_value(paper, values[si] / scale)
         else:
             out[si] = values[paper] * scale
         _check_follower(paper, out[paper], si, out[si])
@@ -74,7 +77,7 @@ def changes(values: dict, requested: dict) -> dict:
         if units == "paper":
             new[si] = new[paper] * scale
         else:
-            new[paper] = new[si] / scale
+            new[paper] = _paper_value(paper, new[si] / scale)
         _check_follower(paper, new[paper], si, new[si])
         follower = si if units == "paper" else paper
         if new[follower] != values[follower]:
@@ -91,6 +94,16 @@ def ranges(values: dict) -> dict:
         scale = float(wing.scale(quantity))
         out[si] = (BY_NAME[paper].low * scale, BY_NAME[paper].high * scale)
     return out
+
+
+def _paper_value(paper: str, value: float) -> float:
+    """A paper value worked out from SI, on its range's end where it lies within rounding
+    of it: the ends of an SI range (:func:`ranges`) are the paper range's ends, scaled."""
+    spec = BY_NAME[paper]
+    for end in (spec.low, spec.high):
+        if end is not None and math.isclose(value, end, rel_tol=ROUNDING, abs_tol=0.0):
+            return float(end)
+    return value
 
 
 def _check_follower(paper: str, paper_value: float, si: str, si_value: float) -> None:
