@@ -9,9 +9,10 @@ which the next sample falls due (at least MIN_TICK and at most MAX_TICK away; ba
 when unpaced). So the node wakes once per sample at the defaults (50 a second), not at a
 fixed rate, and a sample is published as soon as it is due. :func:`main` calls the tick
 from its spin loop, which waits for the executor's events until then (a timer would wake
-the executor's timer thread as well: a third more CPU per wake-up); a node added to another
-executor ticks on a timer instead (``tick_timer=True``). Parameter callbacks validate and build a change
-(``LiveMarch.candidate``) and stage it; the tick applies staged changes before it steps.
+the executor's timer thread as well: half as much CPU again per wake-up); a node added to
+another executor ticks on a timer instead (``tick_timer=True``). Parameter callbacks
+validate and build a change (``LiveMarch.candidate``) and stage it; the tick applies
+staged changes before it steps.
 Everything runs in one executor thread (rclpy's EventsExecutor), so a service or a change
 is always handled between two steps, at most one tick late.
 The inputs ``gust`` and ``flap_moment`` (std_msgs/Float64, relative to the namespace; one
