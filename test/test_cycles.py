@@ -240,8 +240,7 @@ def test_the_live_estimate_and_the_log_comparison_agree(both_at_7_5):
             for key in ("alpha_deg", "xi", "delta_deg", "v", "mean_power", "period"):
                 assert m[key] == pytest.approx(estimate[key], rel=1e-4), (model, rate, key)
         # and on exactly the samples the estimate used, exactly the same answer
-        t = np.concatenate([tau for tau, _ in live._history])
-        x = np.concatenate([full[model] for _, full in live._history])
+        t, x = live._history.tau, live._history.full(model)
         keep = t >= live.tau - HISTORY_TAU
         status, _, m = settle(t[keep], x[keep], **CASE)
         assert status == estimate["status"]

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harvester_sim.live.march import SETTLE_SAMPLES, LiveMarch
+from harvester_sim.live.history import SETTLE_SAMPLES
+from harvester_sim.live.march import LiveMarch
 from harvester_sim.live.parameters import defaults
 from harvester_sim.model.system import V
 
@@ -22,7 +23,7 @@ def _march(config: dict, tau: float, piece: int):
     while live.tau < tau:
         live.advance(piece)
         live.lco("nfom")
-    v = np.concatenate([full["nfom"][:, V] for _, full in live._history])
+    v = live._history.full("nfom")[:, V]
     crossings = int(np.sum((v[:-1] < 0) & (v[1:] >= 0)))
     return live, evaluations, crossings
 
@@ -43,7 +44,7 @@ def test_one_evaluation_per_completed_cycle(piece):
 def test_the_estimate_is_the_rule_on_the_history_once_its_cycle_is_complete():
     live, _, _ = _march(defaults(), 2500.0, 28)
     # march on until the newest crossing has just SETTLE_SAMPLES states after it
-    while live._after_crossing is None or live._after_crossing != SETTLE_SAMPLES:
+    while live._history.after != SETTLE_SAMPLES:
         live.advance(1)
     estimate, fresh = live.lco("nfom"), live._evaluate("nfom")
     assert estimate.keys() == fresh.keys()

@@ -50,7 +50,6 @@ after it for the interpolants there) and otherwise repeated; a response with no 
 """
 from __future__ import annotations
 
-import collections
 import copy
 from dataclasses import dataclass, field
 
@@ -62,6 +61,7 @@ from ..march.stability import StabilityError, StepGuard, march_stable
 from ..model import Harvester, nfom
 from ..model.system import ALPHA, GUST, INPUT_NAMES, PolynomialSystem, V
 from ..model.turbulence import Dryden, DrydenGenerator
+from .history import History
 from .parameters import GUST_KEYS, MODEL_KEYS, check
 
 REBUILD_KEYS = ("u_star", "chi", "r", "mounting", "treatment", "basis", "u_ref")
@@ -72,9 +72,6 @@ HISTORY_CYCLES = 40
 """... or this many cycles, where that is shorter (a fast cycle: 1 tau at U* = 1)."""
 HISTORY_SAMPLES = 32
 """States remembered a period of the fastest mode (every output step, when it is faster)."""
-SETTLE_SAMPLES = 12
-"""Remembered states after a new crossing before the estimate reads its cycle: more than
-the crossing's and the peaks' interpolants (8 and 9 samples) and the window's margin use."""
 
 
 def build_systems(config: dict) -> dict[str, PolynomialSystem]:
@@ -403,6 +400,7 @@ class LiveMarch:
         if valid < n_steps and turbulence is not None:   # drawn for the steps marched only
             self._turbulence = DrydenGenerator.from_state(turbulence)
             self._turbulence.sample(valid)
+        self._stage_history(chunk)
         block = _Ahead(chunk, fault, traces, guards, self._recorded, turbulence)
         if substeps is None:       # the block's records wait until their steps are handed out
             kept, self.records = self.records, block.records
@@ -422,7 +420,7 @@ class LiveMarch:
         if valid:
             for name in self.systems:
                 self.states[name] = chunk.reduced[name][valid - 1].copy()
-            self._remember(chunk)
+            self._history.commit(block.handed)
             self.tau = float(chunk.tau[-1])
             self.segment_steps += valid
             self.steps += valid
@@ -476,11 +474,9 @@ class LiveMarch:
 
     # -- running limit-cycle estimate --------------------------------------------
     def _clear_history(self) -> None:
-        self._history = collections.deque()
+        self._history = History(self.systems)
         self._period = None                      # of the cycle last measured
         self._estimates: dict[str, tuple] = {}   # model -> (cycles, estimate) last evaluated
-        self._after_crossing: int | None = None  # states remembered after the newest crossing
-        self._cycles = 0                          # completed cycles remembered
 
     def _reference(self) -> int:
         """The column whose upward zero crossings delimit the cycles (as the rule's)."""
@@ -491,41 +487,16 @@ class LiveMarch:
         return HISTORY_TAU if self._period is None else min(HISTORY_TAU,
                                                             HISTORY_CYCLES * self._period)
 
-    def _remember(self, chunk: Chunk) -> None:
-        """Keep every state whose global step count is a multiple of the stride."""
+    def _stage_history(self, block: Chunk) -> None:
+        """What the history keeps of a block marched from the last step handed out: every
+        state whose global step count is a multiple of the stride, remembered as its step
+        is handed out (:class:`~harvester_sim.live.history.History`)."""
         fastest = max(guard.fastest for guard in self._guards.values())
         spacing = 2 * np.pi / fastest / HISTORY_SAMPLES if fastest > 0 else HISTORY_TAU
         stride = max(1, int(spacing / self.config["dt"]))
-        first = (-self.steps - 1) % stride           # chunk row of the next multiple
-        rows = slice(first, len(chunk), stride)
-        if rows.start < len(chunk):
-            kept = {n: x[rows] for n, x in chunk.full.items()}
-            self._count_crossings(kept)
-            self._history.append((chunk.tau[rows], kept))
-        end = float(chunk.tau[-1])
-        while self._history and self._history[0][0][-1] < end - self._horizon():
-            self._history.popleft()
-
-    def _count_crossings(self, kept: dict) -> None:
-        """Count the cycles completed by the states ``kept`` (model -> rows) about to be
-        remembered: ``_cycles`` grows when the newest upward crossing of the reference
-        (of any model: they march in lockstep) has SETTLE_SAMPLES states after it."""
-        ref, size = self._reference(), len(next(iter(kept.values())))
-        before, newest = self._after_crossing, -1
-        for name, x in kept.items():   # a few rows a tick: plain floats beat numpy calls
-            previous = float(self._history[-1][1][name][-1, ref]) if self._history else None
-            for i, y in enumerate(x[:, ref].tolist()):
-                if previous is not None and previous < 0.0 <= y and i > newest:
-                    newest = i       # the first state at or after the newest crossing
-                previous = y
-        if newest >= 0:
-            self._after_crossing = size - newest
-        elif before is not None:
-            self._after_crossing = before + size
-        after = self._after_crossing
-        if after is not None and after >= SETTLE_SAMPLES and (
-                newest >= 0 or before is None or before < SETTLE_SAMPLES):
-            self._cycles += 1
+        self._history.forget_before(self.tau - HISTORY_TAU)
+        self._history.stage(block.tau, block.full, first=(-self.steps - 1) % stride,
+                            stride=stride, reference=self._reference())
 
     def lco(self, name: str) -> dict | None:
         """The running estimate of model ``name``: :func:`~harvester_sim.march.measure.
@@ -533,19 +504,18 @@ class LiveMarch:
         ``status``, ``settled`` and ``period_two``; a response below the decay floor is
         "decayed" only where the rest state is stable (else "growing"). None before one
         whole cycle (unless decayed)."""
-        if not self._history:
+        if not len(self._history):
             return None
         cycles, estimate = self._estimates.get(name, (None, None))
-        if cycles == self._cycles and estimate is not None and estimate["period"]:
+        if cycles == self._history.cycles and estimate is not None and estimate["period"]:
             return estimate                  # a cycle's estimate holds until the next cycle
         estimate = self._evaluate(name)
-        self._estimates[name] = (self._cycles, estimate)
+        self._estimates[name] = (self._history.cycles, estimate)
         return estimate
 
     def _evaluate(self, name: str) -> dict | None:
         """:meth:`lco` evaluated on the history as it is."""
-        t = np.concatenate([tau for tau, _ in self._history])
-        x = np.concatenate([full[name] for _, full in self._history])
+        t, x = self._history.tau, self._history.full(name)
         keep = slice(int(np.searchsorted(t, self.tau - self._horizon())), None)   # t increases
         case = {k: self.config[k] for k in ("chi", "r", "mounting")}
         found = settled_cycle(t[keep], x[keep], **case)

@@ -54,8 +54,8 @@ class Sampler:
         self.taken = 0
 
     def instant(self, k):
-        """Simulated time of instant(s) ``k``."""
-        return self.anchor + np.asarray(k) / self.rate
+        """Simulated time of instant ``k`` (an int, or an array of them)."""
+        return self.anchor + k / self.rate
 
     def covered(self, start: float, step: float, j: int) -> int:
         """K(j): how many instants lie at or before step ``j`` of the segment that begins

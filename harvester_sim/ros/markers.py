@@ -228,8 +228,9 @@ def _offsets(template: Template, markers: int) -> dict:
 
 
 def _pack_points(data: bytearray, offset: int, points) -> None:
-    """Write the (X, Z) ``points`` (Y = 0) as the Point sequence's elements at ``offset``."""
-    xz = np.asarray(points, dtype="<f8").reshape(-1, 2)
-    xyz = np.zeros((xz.shape[0], 3), dtype="<f8")
-    xyz[:, ::2] = xz
-    data[offset:offset + xyz.nbytes] = xyz.tobytes()
+    """Write the (X, Z) ``points`` (Y = 0) as the Point sequence's elements at ``offset``
+    (a few dozen floats: one struct call costs less than building an array of them)."""
+    xyz = []
+    for x, z in np.asarray(points, dtype=float).reshape(-1, 2).tolist():
+        xyz += (x, 0.0, z)
+    struct.pack_into(f"<{len(xyz)}d", data, offset, *xyz)

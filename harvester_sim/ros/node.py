@@ -105,6 +105,7 @@ class HarvesterNode(Node):
         self._pending: list[tuple[dict, dict, dict | None]] = []
         self._ahead: dict = {}          # the values once the pending changes are applied
         self._checked = None            # the request the pre-set callback found valid
+        self._topics: dict = {}         # publisher -> its topic name, for the log
         self.accepted = self.applied = 0
         self.internal_errors = 0
         self._errors_logged: set = set()
@@ -233,7 +234,10 @@ class HarvesterNode(Node):
             return
         data = msg if isinstance(msg, bytes) else serialize(msg)
         pub.publish(data)
-        self.log.write_serialized(pub.topic_name, data, messages.sim_ns(sim_time_s))
+        topic = self._topics.get(pub)
+        if topic is None:       # rclpy asks rcl for the name at every read
+            topic = self._topics[pub] = pub.topic_name
+        self.log.write_serialized(topic, data, messages.sim_ns(sim_time_s))
 
     # -- the last line of defence -------------------------------------------------
     def _guarded(self, where: str, callback, answer=None):
@@ -442,7 +446,7 @@ class HarvesterNode(Node):
     def _sample_due(self) -> float:
         """Wall time at which the pacer owes the step of the next sample instant."""
         march, h = self.march, self.march.step_seconds
-        instant = float(self.sampler.instant(self.sampler.taken))
+        instant = self.sampler.instant(self.sampler.taken)
         j = max(math.ceil((instant - march.segment_start) / h - TOLERANCE),
                 march.segment_steps + 1)
         return self.pacer.wall_time(march.segment_start + j * h)

@@ -82,6 +82,9 @@ class SamplePublisher:
         self.pubs = {name: {topic: node.create_publisher(
             kind, f"{name}/{topic}" if several else topic, qos) for topic, kind in TOPICS}
             for name in systems}
+        # rclpy asks rcl for a publisher's topic name at every read: asked once here
+        self._sends = {name: {topic: (pub.publish, pub.topic_name) for topic, pub in pubs.items()}
+                       for name, pubs in self.pubs.items()}
         self.encoders = {}
         self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
         self.log = None                                      # the model reuses its layout
@@ -98,14 +101,15 @@ class SamplePublisher:
             self.encoders[name] = self._made[q]
 
     def _encode(self, chunk, rows: np.ndarray, chi: float, r: float) -> tuple[list, list]:
-        """(stamps in ns, [(publishers, [bytes of each row] per topic)] per model)."""
+        """(stamps in ns, [(publish, topic name, [bytes of each row])] in the order of
+        publication: model by model, topic by topic)."""
         tau, t = chunk.tau[rows], chunk.sim_time[rows]
         encoded = []
         for name, encoder in self.encoders.items():
             z = chunk.reduced[name][rows] if encoder.reduced is not None else None
-            pubs = [self.pubs[name][topic] for topic, _ in TOPICS]
-            encoded.append((pubs, encoder.encode(chunk.full[name][rows], z, tau, t, chi, r,
-                                                 self.scales)))
+            data = encoder.encode(chunk.full[name][rows], z, tau, t, chi, r, self.scales)
+            encoded += [(*self._sends[name][topic], rows_data)
+                        for (topic, _), rows_data in zip(TOPICS, data)]
         return np.rint(1e9 * t).astype(np.int64).tolist(), encoded
 
     def prepare(self, block, rows: np.ndarray, chi: float, r: float) -> None:
@@ -143,9 +147,7 @@ class SamplePublisher:
             (ns, encoded), which = self._encode(chunk, rows, chi, r), range(len(rows))
         log = self.log
         for i in which:
-            stamp = ns[i]
-            for pubs, data in encoded:
-                for pub, topic_data in zip(pubs, data):
-                    pub.publish(topic_data[i])
-                    if log is not None:
-                        log.write_serialized(pub.topic_name, topic_data[i], stamp)
+            for publish, topic, data in encoded:
+                publish(data[i])
+                if log is not None:
+                    log.write_serialized(topic, data[i], ns[i])
