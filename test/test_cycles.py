@@ -82,9 +82,12 @@ def test_a_sampled_periodic_signal_is_settled_at_any_rate(times, pitch_shape, v_
     alpha = periodic(theta + 0.7, pitch_shape, 0.05)
     v = periodic(theta, v_shape, 0.07)
     delta = periodic(2 * theta + 0.3, [(3, 0.29, 1.0)], 0.01)    # a strong harmonic
-    found = settled_cycle(t, state(t, alpha, v, delta=delta), **CASE)
+    x = state(t, alpha, v, delta=delta)
+    found = settled_cycle(t, x, **CASE)
     assert found["status"] == "settled"
     m = found["measure"]
+    # the window's crossings taken from the whole series': the bits of measuring it alone
+    assert m == measure_cycle(t[found["window"]], x[found["window"]], **CASE)
     assert m["period_two"] is False
     a_true = max(true_extrema(pitch_shape, 0.05))
     v_true = max(true_extrema(v_shape, 0.07))

@@ -43,22 +43,31 @@ def _windows(m: int, anchors: np.ndarray, points: int, first: int) -> np.ndarray
     return np.clip(anchors - first, 0, max(m - points, 0))
 
 
-def _fit(t, y, anchors, points, first):
+def _fit(t, ys, anchors, series, points, first):
     """Ascending coefficients (k, p) of the interpolating polynomials in s = (t - t_a) / h_a
-    (t_a = t[anchor], h_a = t[anchor + 1] - t[anchor]) through ``points`` samples."""
+    (t_a = t[anchor], h_a = t[anchor + 1] - t[anchor]) through ``points`` (>= 2) samples of
+    the column ``series[j]`` of ``ys`` (m, q) around each ``anchors[j]``, solved all at once."""
     points = min(points, t.size)
     lo = _windows(t.size, anchors, points, first)
     idx = lo[:, None] + np.arange(points)
     h = t[anchors + 1] - t[anchors]
     s = (t[idx] - t[anchors][:, None]) / h[:, None]
-    vander = s[:, :, None] ** np.arange(points)
-    return np.linalg.solve(vander, y[idx][:, :, None])[:, :, 0], h
+    # s^0 = 1 and s^1 = s are what pow returns (its error, under one ulp, leaves s itself):
+    # pow, the costly part of the fit, only for the higher powers
+    vander = np.empty(s.shape + (points,))
+    vander[:, :, 0], vander[:, :, 1] = 1.0, s
+    vander[:, :, 2:] = s[:, :, None] ** np.arange(2, points)
+    return np.linalg.solve(vander, ys[idx, series[:, None]][:, :, None])[:, :, 0]
 
 
 def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    out = c[:, -1].copy()
-    for j in range(c.shape[1] - 2, -1, -1):
-        out = out * s + c[:, j]
+    """Values at ``s`` of the polynomials with ascending coefficients along the first axis
+    of ``c`` (p >= 2, ...), broadcast against ``s``."""
+    out = c[-1] * s                      # a new array, then updated in place
+    out += c[-2]
+    for j in range(c.shape[0] - 3, -1, -1):
+        out *= s
+        out += c[j]
     return out
 
 
@@ -80,6 +89,33 @@ def _iterate(update, s: np.ndarray, count: int) -> np.ndarray:
     return s
 
 
+def _newton(c: np.ndarray, s: np.ndarray, lo: float, hi: float, rising: bool) -> np.ndarray:
+    """A root in [lo, hi] of each polynomial of ``c`` (k, p) by _NEWTON steps of Newton's
+    method from ``s`` (k,), a step taken only where the slope is positive (``rising``) or
+    negative (otherwise), every polynomial at once (per polynomial the same bits as alone:
+    the iterates repeat per element once :func:`_iterate` stops)."""
+    # the value and the slope by one Horner pass over (p, 2 k) coefficients (same-shape
+    # contiguous steps are the fastest): the derivative's padded with a leading zero
+    # (0 s + c is c exactly)
+    k = c.shape[0]
+    pair = np.zeros((c.shape[1], 2 * k))
+    pair[:, :k], pair[:-1, k:] = c.T, _derivative(c).T
+
+    def update(s):
+        both = _horner(pair, np.concatenate([s, s]))
+        value, slope = both[:k], both[k:]
+        step = np.divide(value, slope, out=np.zeros_like(s),
+                         where=slope > 0 if rising else slope < 0)
+        return np.minimum(np.maximum(s - step, lo), hi)
+
+    return _iterate(update, s, _NEWTON)
+
+
+def _crossing_indices(y: np.ndarray) -> np.ndarray:
+    """Indices i with y[i] < 0 <= y[i+1]."""
+    return np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
+
+
 def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np.ndarray:
     """Times where ``y`` crosses zero upwards (y[i] < 0 <= y[i+1]).
 
@@ -88,19 +124,24 @@ def upward_crossings(t: np.ndarray, y: np.ndarray, *, refine: bool = True) -> np
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
-    i = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
+    i = _crossing_indices(y)
     s = -y[i] / (y[i + 1] - y[i])
     if refine and i.size and t.size >= 3:
-        c, _ = _fit(t, y, i, CROSSING_POINTS, CROSSING_POINTS // 2 - 1)
-        dc = _derivative(c)
-
-        def newton(s):
-            slope = _horner(dc, s)
-            step = np.divide(_horner(c, s), slope, out=np.zeros_like(s), where=slope > 0)
-            return np.minimum(np.maximum(s - step, 0.0), 1.0)
-
-        s = _iterate(newton, s, _NEWTON)
+        c = _fit(t, y[:, None], i, np.zeros_like(i), CROSSING_POINTS, CROSSING_POINTS // 2 - 1)
+        s = _newton(c, s, 0.0, 1.0, rising=True)
     return t[i] + (t[i + 1] - t[i]) * s
+
+
+def _tail_crossings(t: np.ndarray, y: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """:func:`upward_crossings` of (t, y), a slice of a longer series that holds the last
+    of that series' refined crossings ``known``: the last of ``known`` when every crossing
+    of the slice has its eight samples inside it (refined on the same samples as in the
+    series: the same bits), else refined afresh."""
+    i = _crossing_indices(np.asarray(y, dtype=float))
+    before = CROSSING_POINTS // 2 - 1
+    if 0 < i.size <= known.size and i[0] >= before and i[-1] + CROSSING_POINTS - before <= y.size:
+        return known[known.size - i.size:]
+    return upward_crossings(t, y)
 
 
 def refined_maxima(t: np.ndarray, y: np.ndarray, anchors: np.ndarray) -> np.ndarray:
@@ -108,24 +149,22 @@ def refined_maxima(t: np.ndarray, y: np.ndarray, anchors: np.ndarray) -> np.ndar
     its neighbours): the largest value of the degree-8 interpolant through the nine
     samples around it, within one sample spacing of the anchor."""
     anchors = np.asarray(anchors, dtype=np.int64)
+    return _maxima(t, y[:, None], anchors, np.zeros_like(anchors))
+
+
+def _maxima(t, ys, anchors, series):
+    """:func:`refined_maxima` near each ``anchors[j]`` of the column ``series[j]`` of ``ys``
+    (m, q), all at once."""
     if anchors.size == 0 or t.size < 3:
-        return y[anchors]
+        return ys[anchors, series]
     anchors = np.clip(anchors, 0, t.size - 2)
-    c, _ = _fit(t, y, anchors, EXTREMUM_POINTS, EXTREMUM_POINTS // 2)
-    dc = _derivative(c)
-    ddc = _derivative(dc)
+    c = _fit(t, ys, anchors, series, EXTREMUM_POINTS, EXTREMUM_POINTS // 2)
     # start from the vertex of the parabola through the anchor and its neighbours
     a, b = c[:, 2], c[:, 1]
-    s = np.clip(np.divide(-b, 2 * a, out=np.zeros_like(b), where=a < 0), -1.0, 1.0)
-    start = s
-
-    def newton(s):
-        curv = _horner(ddc, s)
-        step = np.divide(_horner(dc, s), curv, out=np.zeros_like(s), where=curv < 0)
-        return np.minimum(np.maximum(s - step, -1.0), 1.0)
-
-    s = _iterate(newton, s, _NEWTON)
-    return np.maximum.reduce([_horner(c, s), _horner(c, start), y[anchors]])
+    start = np.clip(np.divide(-b, 2 * a, out=np.zeros_like(b), where=a < 0), -1.0, 1.0)
+    s = _newton(_derivative(c), start, -1.0, 1.0, rising=False)
+    at_s, at_start = _horner(c.T, np.stack([s, start]))
+    return np.maximum.reduce([at_s, at_start, ys[anchors, series]])
 
 
 def integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
@@ -138,25 +177,28 @@ def integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     first = max(int(np.searchsorted(t, a, "right")) - 1, 0)
     last = min(int(np.searchsorted(t, b, "left")), t.size - 1)      # t[last] >= b
     j = np.arange(first, last)                                        # intervals [t_j, t_j+1]
-    idx = _windows(t.size, j, 4, 1)[:, None] + np.arange(4)
+    idx = _windows(t.size, j, 4, 1) + np.arange(4)[:, None]      # (4, intervals): node major
     h = t[j + 1] - t[j]
-    nodes = (t[idx] - t[j][:, None]) / h[:, None]           # in s = (t - t_j) / h_j
-    lo = np.zeros(j.size)
-    hi = np.ones(j.size)
-    lo[0] = (a - t[j[0]]) / h[0]
-    hi[-1] = (b - t[j[-1]]) / h[-1]
+    nodes = (t[idx] - t[j]) / h                              # in s = (t - t_j) / h_j
     # the cubic's integral as sum_i y_i int L_i ds, L_i the Lagrange basis polynomial of
     # node i: (s - p)(s - q)(s - r) / its value at s_i, integrated by its elementary
-    # symmetric functions e1, e2, e3 of (p, q, r) (explicit: no 4 x 4 solve per interval)
-    value = np.zeros(j.size)
-    for i in range(4):
-        p, q, r = (nodes[:, k] for k in range(4) if k != i)
-        e1, e2, e3 = p + q + r, p * q + p * r + q * r, p * q * r
-        s_i = nodes[:, i]
-        weight = (_basis_integral(hi, e1, e2, e3) - _basis_integral(lo, e1, e2, e3)) / (
-            (s_i - p) * (s_i - q) * (s_i - r))
-        value += weight * y[idx[:, i]]
+    # symmetric functions e1, e2, e3 of (p, q, r) (explicit: no 4 x 4 solve per interval),
+    # all four nodes of all intervals at once
+    p, q, r = nodes[_OTHER_NODES.T]
+    e1, e2, e3 = p + q + r, p * q + p * r + q * r, p * q * r
+    # over s in [0, 1] on all but the first and the last interval: the antiderivative at 1
+    # without its products with one (the same bits), less its value 0 at 0
+    weight = ((0.25 - e1 / 3.0) + 0.5 * e2) - e3
+    weight[:, -1] = _basis_integral((b - t[j[-1]]) / h[-1], e1[:, -1], e2[:, -1], e3[:, -1])
+    weight[:, 0] -= _basis_integral((a - t[j[0]]) / h[0], e1[:, 0], e2[:, 0], e3[:, 0])
+    weight /= (nodes - p) * (nodes - q) * (nodes - r)
+    terms = weight * y[idx]
+    value = terms[0] + terms[1] + terms[2] + terms[3]                  # node after node
     return float(np.sum(value * h))
+
+
+_OTHER_NODES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
+"""The other three of the four nodes of a cubic, for each node."""
 
 
 def _basis_integral(s, e1, e2, e3):
@@ -174,23 +216,44 @@ def cycle_peaks(t: np.ndarray, y: np.ndarray, crossings: np.ndarray, *, refine: 
     wholly inside the samples are left out, so a cycle index k (window around
     crossings[k]..crossings[k+1]) may be missing at either end.
     """
+    return _peaks(t, y[:, None], crossings, refine)[0]
+
+
+def _peaks(t, ys, crossings, refine):
+    """:func:`cycle_peaks` of each column of ``ys`` (m, q): a list of q (cycle indices,
+    peaks), the peaks of all the columns refined at once."""
+    q = ys.shape[1]
+    none = [(np.zeros(0, dtype=np.int64), np.zeros(0)) for _ in range(q)]
     n_cycles = crossings.size - 1
     if n_cycles < 1:
-        return np.zeros(0, dtype=np.int64), np.zeros(0)
+        return none
     length = (crossings[-1] - crossings[0]) / n_cycles
     lo, hi = np.searchsorted(t, crossings[:2])
     if hi <= lo:
-        return np.zeros(0, dtype=np.int64), np.zeros(0)
-    phase = t[lo + int(np.argmax(y[lo:hi]))] - crossings[0]
-    bounds = crossings + (phase - 0.5 * length)
-    k = np.flatnonzero((bounds[:-1] >= t[0]) & (bounds[1:] <= t[-1]))
-    if k.size == 0:
-        return k, np.zeros(0)
-    starts = np.searchsorted(t, bounds[k])
-    stops = np.searchsorted(t, bounds[k + 1])
-    k, starts, stops = k[stops > starts], starts[stops > starts], stops[stops > starts]
-    arg = np.array([a + int(np.argmax(y[a:b])) for a, b in zip(starts, stops)], dtype=np.int64)
-    return k, (refined_maxima(t, y, arg) if refine else y[arg])
+        return none
+    phase = t[lo + np.argmax(ys[lo:hi], axis=0)] - crossings[0]
+    bounds = crossings + (phase - 0.5 * length)[:, None]                 # (q, n_cycles + 1)
+    series, k = np.nonzero((bounds[:, :-1] >= t[0]) & (bounds[:, 1:] <= t[-1]))
+    starts = np.searchsorted(t, bounds[series, k])
+    stops = np.searchsorted(t, bounds[series, k + 1])
+    whole = stops > starts
+    series, k, starts, stops = series[whole], k[whole], starts[whole], stops[whole]
+    arg = _window_argmax(ys, series, starts, stops)
+    peaks = _maxima(t, ys, arg, series) if refine else ys[arg, series]
+    ends = np.searchsorted(series, np.arange(q + 1))         # series is sorted
+    return [(k[a:b], peaks[a:b]) for a, b in zip(ends[:-1], ends[1:])]
+
+
+def _window_argmax(ys, series, starts, stops):
+    """Index of the first largest sample of the column ``series[j]`` of ``ys`` in each
+    window starts[j]:stops[j] (non-empty), all windows as the rows of one array."""
+    if starts.size == 0:
+        return starts
+    idx = starts[:, None] + np.arange(int((stops - starts).max()))
+    # the padding past a window's end is -inf: never before the window's first maximum
+    values = np.where(idx < stops[:, None], ys[np.minimum(idx, ys.shape[0] - 1), series[:, None]],
+                      -np.inf)
+    return starts + np.argmax(values, axis=1)
 
 
 @dataclass(frozen=True)
@@ -217,13 +280,19 @@ def find_cycles(t: np.ndarray, alpha: np.ndarray, ref: np.ndarray | None = None,
     pitch) and the per-cycle features the settled / period-two rule reads."""
     t = np.asarray(t, dtype=float)
     alpha = np.asarray(alpha, dtype=float)
-    reference = alpha if ref is None else np.asarray(ref, dtype=float)
-    crossings = upward_crossings(t, reference, refine=refine)
+    ref = None if ref is None else np.asarray(ref, dtype=float)
+    crossings = upward_crossings(t, alpha if ref is None else ref, refine=refine)
+    return _cycles(t, alpha, ref, crossings, refine)
+
+
+def _cycles(t, alpha, ref, crossings, refine):
+    """:func:`find_cycles` with the crossings of the reference given."""
     n = max(crossings.size - 1, 0)
-    features = {"length": (np.arange(n), np.diff(crossings)),
-                "alpha": cycle_peaks(t, alpha, crossings, refine=refine)}
+    ys = alpha[:, None] if ref is None else np.column_stack([alpha, ref])
+    peaks = _peaks(t, ys, crossings, refine)
+    features = {"length": (np.arange(n), np.diff(crossings)), "alpha": peaks[0]}
     if ref is not None:
-        features["ref"] = cycle_peaks(t, reference, crossings, refine=refine)
+        features["ref"] = peaks[1]
     return Cycles(crossings, features)
 
 

@@ -28,6 +28,7 @@ each quantity of :data:`ERROR_KEYS`.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -38,9 +39,11 @@ from ..model.system import ALPHA, DELTA, XI, V
 from .cycles import (
     SETTLE_CYCLES,
     SETTLE_TOL,
+    _cycles,
+    _peaks,
+    _tail_crossings,
     alternates,
     classify,
-    cycle_peaks,
     find_cycles,
     integral,
     upward_crossings,
@@ -56,10 +59,28 @@ ERROR_KEYS = {"alpha": "alpha_deg", "xi": "xi", "delta": "delta_deg", "v": "v",
 
 
 def _fourier_basis(theta: np.ndarray, harmonics: int) -> np.ndarray:
-    """[1, cos k theta, sin k theta] for k = 1..harmonics (powers of e^{i theta})."""
-    # the powers accumulated along the first axis: each step one product over all samples
-    powers = np.cumprod(np.broadcast_to(np.exp(1j * theta), (harmonics, theta.size)), axis=0)
-    return np.hstack([np.ones((theta.size, 1)), powers.real.T, powers.imag.T])
+    """[1, cos k theta, sin k theta] for k = 1..harmonics (powers of e^{i theta}), (m, 2
+    harmonics + 1), each column contiguous."""
+    out = np.empty((2 * harmonics + 1, theta.size))
+    e = np.exp(1j * theta)
+    out[0], out[1], out[harmonics + 1] = 1.0, e.real, e.imag
+    cos, sin = out[1], out[harmonics + 1]
+    # e^{i k theta} = e^{i (k-1) theta} e^{i theta} in real arithmetic on contiguous rows
+    # (no complex temporaries)
+    for k in range(2, harmonics + 1):
+        c, s = out[k - 1], out[harmonics + k - 1]
+        np.subtract(c * cos, s * sin, out=out[k])
+        np.add(c * sin, s * cos, out=out[harmonics + k])
+    return out.T
+
+
+@functools.lru_cache(maxsize=MAX_HARMONICS)
+def _grid_basis(harmonics: int) -> np.ndarray:
+    """:func:`_fourier_basis` on 64 harmonics equally spaced phases in [0, 2 pi), read-only
+    (built once for each number of harmonics)."""
+    basis = _fourier_basis(np.linspace(0.0, 2.0 * np.pi, 64 * harmonics + 1)[:-1], harmonics)
+    basis.flags.writeable = False
+    return basis
 
 
 _ROWS_PER_PRODUCT = 64
@@ -69,11 +90,13 @@ shapes), large enough that the products cost little more than one."""
 
 
 def _crossprod(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a^T b for tall a (m, j) and b (m, k), summed over blocks of rows."""
-    out = np.zeros((a.shape[1], b.shape[1]))
-    for i in range(0, a.shape[0], _ROWS_PER_PRODUCT):
-        out += a[i:i + _ROWS_PER_PRODUCT].T @ b[i:i + _ROWS_PER_PRODUCT]
-    return out
+    """a^T b for tall a (m, j) and b (m, k), summed over blocks of rows in order."""
+    whole = a.shape[0] - a.shape[0] % _ROWS_PER_PRODUCT
+    blocks = lambda z: z[:whole].reshape(-1, _ROWS_PER_PRODUCT, z.shape[1])   # views
+    # the blocks' products in one stacked product, then added up block after block (a
+    # reduction over the first axis is sequential), the partial block last
+    out = np.add.reduce(np.matmul(blocks(a).transpose(0, 2, 1), blocks(b)), axis=0)
+    return out + a[whole:].T @ b[whole:]
 
 
 def fourier_extrema(t: np.ndarray, x: np.ndarray, start: float, period: float,
@@ -90,12 +113,11 @@ def fourier_extrema(t: np.ndarray, x: np.ndarray, start: float, period: float,
     # normal equations, well conditioned with >= 2 K + 1 phases a period
     gram = _crossprod(design, design)
     coef = np.linalg.solve(gram, _crossprod(design, x[inside]))
-    grid = np.linspace(0.0, 2.0 * np.pi, 64 * harmonics + 1)[:-1]
-    values = np.abs(_fourier_basis(grid, harmonics) @ coef)
+    values = np.abs(_grid_basis(harmonics) @ coef)
     # refine the largest |value| on the grid by the parabola through it and its neighbours
     i = np.argmax(values, axis=0)
     cols = np.arange(x.shape[1])
-    y0, y1, y2 = values[i - 1, cols], values[i, cols], values[(i + 1) % grid.size, cols]
+    y0, y1, y2 = values[i - 1, cols], values[i, cols], values[(i + 1) % values.shape[0], cols]
     curv = y0 - 2 * y1 + y2
     return np.where(curv < 0, y1 - 0.125 * (y2 - y0) ** 2 / np.where(curv < 0, curv, -1.0), y1)
 
@@ -110,6 +132,14 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
     cycles, period_two (bool); v and the powers are None without harvester. Returns None
     when the window holds less than one whole cycle. ``refine``: see the module doc.
     """
+    return _measure(t, x_full, None, chi=chi, r=r, mounting=mounting, section=section,
+                    period_two_tol=period_two_tol, refine=refine)
+
+
+def _measure(t, x_full, known, *, chi, r, mounting, section=Section(),
+             period_two_tol=PERIOD_TWO_TOL, refine=True):
+    """:func:`measure_cycle`, given ``known``, the refined crossings of a longer series of
+    which the window is a slice holding its last crossing (None: found here)."""
     harvester = Harvester(mounting=mounting, chi=chi, r=r)  # validates the case
     t = np.asarray(t, dtype=float)
     x = np.asarray(x_full, dtype=float)
@@ -120,7 +150,8 @@ def measure_cycle(t: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, mo
     if t.size > 1 and not np.all(np.diff(t) > 0):
         raise ValueError("sample times must increase strictly")
     ref = x[:, V] if harvester.enabled else x[:, ALPHA]
-    found = find_cycles(t, x[:, ALPHA], x[:, V] if harvester.enabled else None)
+    refined = upward_crossings(t, ref) if known is None else _tail_crossings(t, ref, known)
+    found = _cycles(t, x[:, ALPHA], x[:, V] if harvester.enabled else None, refined, True)
     crossings = found.crossings if refine else upward_crossings(t, ref, refine=False)
     if crossings.size < 2:
         return None
@@ -186,10 +217,12 @@ def _refined(t, x, ref, found, crossings, width, harvester, tol):
                                        cycles // per)
     else:
         lo, hi = np.searchsorted(t, crossings[[0, -1]])
-        for col in columns:
-            y = x[:, col]
-            amp[col] = max(_largest(cycle_peaks(t, y, crossings)[1], y[lo:hi]),
-                           _largest(cycle_peaks(t, -y, crossings)[1], -y[lo:hi]))
+        upper = x[:, columns]
+        peaks = _peaks(t, np.hstack([upper, -upper]), crossings, True)
+        for j, col in enumerate(columns):
+            y = upper[:, j]
+            amp[col] = max(_largest(peaks[j][1], y[lo:hi]),
+                           _largest(peaks[len(columns) + j][1], -y[lo:hi]))
     mean_ref2 = integral(t, ref ** 2, crossings[0], crossings[-1]) / (cycles * period)
     peak_ref = float(amp[V] if harvester else amp[ALPHA])
     return amp, peak_ref, (mean_ref2 if harvester else None), mean_ref2
@@ -246,7 +279,7 @@ def settled_cycle(tau: np.ndarray, x_full: np.ndarray, *, chi: float, r: float, 
         lo = max(lo, int(np.searchsorted(tau, c[first - 1])))
     hi = min(int(np.searchsorted(tau, c[-1])) + 1 + _MARGIN, tau.size)
     sel = slice(lo, hi)
-    m = measure_cycle(tau[sel], x[sel], chi=chi, r=r, mounting=mounting, period_two_tol=tol)
+    m = _measure(tau[sel], x[sel], c, chi=chi, r=r, mounting=mounting, period_two_tol=tol)
     return {"status": verdict.status, "window": sel, "measure": m}
 
 
