@@ -234,23 +234,22 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     offset : (X, Z) shift of the whole drawing, to set several sections side by side.
     """
     x = np.asarray(x, dtype=float).ravel()
-    if x.size < 3 or not all(map(math.isfinite, (xi := float(x[XI]), alpha := float(x[ALPHA]),
-                                                  delta := float(x[DELTA])))):
+    values = x[:V + 1].tolist()     # floats: the points of a frame are a handful of them
+    if x.size < 3 or not all(map(math.isfinite, (xi := values[XI], alpha := values[ALPHA],
+                                                  delta := values[DELTA]))):
         raise ValueError(f"the state needs finite xi, alpha and delta, got {x[:3]!r}")
     if mounting not in MOUNTINGS + ("none",):
         raise ValueError(f"mounting must be one of {', '.join(MOUNTINGS + ('none',))}, "
                          f"got {mounting!r}")
     section = section or Section()
     a, c = section.a_h, section.c
-    v = float(x[V]) if x.size > V else 0.0
+    v = values[V] if x.size > V else 0.0
     ox, oz = (float(o) for o in offset)
-    # the points are worked in floats (a frame is a handful of them), kept as arrays
     ea = (ox + a, oz - xi)
     main = Placement(ea, alpha)
     hinge = main.point(c - a, 0.0)
     flap = Placement(hinge, alpha + delta)
     elastic_axis, hinge_point = np.array(ea), np.array(hinge)
-
     rest_ea = (ox + a, oz)
     if mounting == "plunge":
         transducer = _zigzag((rest_ea[0], rest_ea[1] + PLUNGE_ANCHOR), ea)
@@ -278,6 +277,15 @@ def voltage_colour(v: float, scale: float) -> tuple[float, float, float]:
 
 def section_label(model: str, case: dict, v: float) -> str:
     """What a drawing of the section says: the model, U*, mounting, chi, r and v."""
+    return label_head(model, case) + label_voltage(v)
+
+
+def label_voltage(v: float) -> str:
+    """The last line of :func:`section_label`."""
+    return f"v = {v:+.4f}"
+
+
+def label_head(model: str, case: dict) -> str:
+    """The lines of :func:`section_label` before v's (the same while the case is)."""
     return (f"{model.upper()}  U* = {float(case['u_star']):.3f}\n"
-            f"{case['mounting']}, chi = {float(case['chi']):g}, r = {float(case['r']):g}\n"
-            f"v = {v:+.4f}")
+            f"{case['mounting']}, chi = {float(case['chi']):g}, r = {float(case['r']):g}\n")

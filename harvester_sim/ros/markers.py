@@ -29,9 +29,10 @@ from ..model.geometry import (
     MAIN_COLOUR,
     REST_COLOUR,
     Placement,
+    label_head,
+    label_voltage,
     outline,
     section_geometry,
-    section_label,
     voltage_colour,
 )
 from ..model.parameters import Section
@@ -127,6 +128,7 @@ class SectionMarkers:
         _set_position(label, (self.offset[0], self.offset[1] + 1.45))
         self.array = MarkerArray(markers=list(self.markers.values()))
         self._template, self._layout = None, None
+        self._head = (None, "")          # (case, the label's lines before v's)
 
     def _voltage_scale(self, v: float, sim_time_s: float) -> float:
         """The recent peak |v|, forgetting with PEAK_HALF_LIFE of simulated time."""
@@ -141,13 +143,22 @@ class SectionMarkers:
         """What changes from one frame to the next, at full state ``x``."""
         g = section_geometry(x, case["mounting"], section=self.section, offset=self.offset)
         frame = {"stamp": stamp_fields(sim_time_s), "main": g.main, "flap": g.flap,
-                 "elastic_axis": g.elastic_axis, "hinge": g.hinge,
-                 "plunge": (g.rest_elastic_axis, g.elastic_axis),
-                 "transducer": None, "label": section_label(self.model, case, g.voltage)}
+                 # the points as the placements' floats (the same values as the arrays)
+                 "elastic_axis": g.main.origin, "hinge": g.flap.origin,
+                 "plunge": (g.rest_elastic_axis.tolist(), g.main.origin),
+                 "transducer": None, "label": self._label(case, g.voltage)}
         if g.transducer is not None:
             scale = self._voltage_scale(g.voltage, sim_time_s)
             frame["transducer"] = (g.transducer, (*voltage_colour(g.voltage, scale), 1.0))
         return frame
+
+    def _label(self, case: dict, v: float) -> str:
+        """:func:`~harvester_sim.model.geometry.section_label`, its case lines kept while
+        the case is the same."""
+        key = (case["u_star"], case["mounting"], case["chi"], case["r"])
+        if key != self._head[0]:
+            self._head = (key, label_head(self.model, case))
+        return self._head[1] + label_voltage(v)
 
     def _apply(self, frame: dict) -> None:
         """Set the messages' fields to ``frame``."""
@@ -195,11 +206,11 @@ class SectionMarkers:
             _STAMP.pack_into(data, offset, *s)
         for mids, placement in (((MAIN_FILL, MAIN_EDGE), frame["main"]),
                                 ((FLAP_FILL, FLAP_EDGE), frame["flap"])):
-            (px, pz), q = placement.origin, placement.quaternion
+            (px, pz), (qx, qy, qz, qw) = placement.origin, placement.quaternion
             for mid in mids:
-                _POSE.pack_into(data, at[mid], float(px), 0.0, float(pz), *map(float, q))
-        for mid, point in ((ELASTIC_AXIS, frame["elastic_axis"]), (HINGE, frame["hinge"])):
-            _POSITION.pack_into(data, at[mid], float(point[0]), 0.0, float(point[1]))
+                _POSE.pack_into(data, at[mid], px, 0.0, pz, qx, qy, qz, qw)
+        for mid, (px, pz) in ((ELASTIC_AXIS, frame["elastic_axis"]), (HINGE, frame["hinge"])):
+            _POSITION.pack_into(data, at[mid], px, 0.0, pz)
         _pack_points(data, at["plunge"], frame["plunge"])
         if transducer is not None:
             _pack_points(data, at["transducer"], transducer[0])
@@ -231,6 +242,6 @@ def _pack_points(data: bytearray, offset: int, points) -> None:
     """Write the (X, Z) ``points`` (Y = 0) as the Point sequence's elements at ``offset``
     (a few dozen floats: one struct call costs less than building an array of them)."""
     xyz = []
-    for x, z in np.asarray(points, dtype=float).reshape(-1, 2).tolist():
+    for x, z in (points.tolist() if isinstance(points, np.ndarray) else points):
         xyz += (x, 0.0, z)
     struct.pack_into(f"<{len(xyz)}d", data, offset, *xyz)
