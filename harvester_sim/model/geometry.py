@@ -142,25 +142,45 @@ class SectionGeometry:
     """Everything needed to draw the section at one state (drawing-plane coordinates).
 
     ``main`` and ``flap`` are the placements of the two rigid parts (origins at the
-    elastic axis and at the hinge); ``transducer`` the polyline of the transducer on its
-    degree of freedom (None without one), from its fixed end to its moving end;
-    ``voltage`` its v. The placed polygons of ``shape`` (``main_outline``,
-    ``flap_outline``) and the leading and trailing edges are computed when first read:
-    the markers draw the body-frame shape at the placement instead.
+    elastic axis and at the hinge); ``rest_origin`` the elastic axis at rest;
+    ``polyline`` the (X, Z) points of the transducer on its degree of freedom (None
+    without one), from its fixed end to its moving end; ``voltage`` its v. The points as
+    arrays (``elastic_axis``, ``hinge``, ``rest_elastic_axis``, ``transducer``), the placed
+    polygons of ``shape`` (``main_outline``, ``flap_outline``) and the leading and trailing
+    edges are computed when first read: the markers draw from the floats, and the
+    body-frame shape at the placement.
     """
 
     main: Placement
     flap: Placement
-    elastic_axis: np.ndarray
-    hinge: np.ndarray
-    rest_elastic_axis: np.ndarray
+    rest_origin: tuple[float, float]
     shape: Outline
-    transducer: np.ndarray | None
+    polyline: list | np.ndarray | None
     mounting: str
     voltage: float
     xi: float
     alpha: float
     delta: float
+
+    @cached_property
+    def elastic_axis(self) -> np.ndarray:
+        """The elastic axis (the main part's origin)."""
+        return np.array(self.main.origin)
+
+    @cached_property
+    def hinge(self) -> np.ndarray:
+        """The hinge (the flap's origin)."""
+        return np.array(self.flap.origin)
+
+    @cached_property
+    def rest_elastic_axis(self) -> np.ndarray:
+        """The elastic axis at rest."""
+        return np.array(self.rest_origin)
+
+    @cached_property
+    def transducer(self) -> np.ndarray | None:
+        """The transducer's polyline (n, 2), None without one."""
+        return None if self.polyline is None else np.asarray(self.polyline, dtype=float)
 
     @cached_property
     def leading_edge(self) -> np.ndarray:
@@ -191,7 +211,7 @@ def _zigzag_stations(coils: int, width: float) -> tuple[tuple[float, float], ...
                      (np.where(k % 2, 1.0, -1.0) * width).tolist()))
 
 
-def _zigzag(start, end, coils: int = 6, width: float = 0.07) -> np.ndarray:
+def _zigzag(start, end, coils: int = 6, width: float = 0.07) -> list[tuple[float, float]]:
     """A spring drawn from ``start`` to ``end`` ((X, Z) pairs): straight leads of 15 %
     and ``coils`` zigzags between them, ``width`` to each side. Worked point by point in
     floats: for fifteen points that costs less than array operations."""
@@ -204,7 +224,7 @@ def _zigzag(start, end, coils: int = 6, width: float = 0.07) -> np.ndarray:
     points += [(sx + f * ax + side * cx, sz + f * az + side * cz)
                for f, side in _zigzag_stations(coils, width)]
     points += [(sx + 0.85 * ax, sz + 0.85 * az), (ex, ez)]
-    return np.array(points)
+    return points
 
 
 def _coil(centre: np.ndarray, fixed_angle: float, moving_angle: float, n: int = 40) -> np.ndarray:
@@ -249,20 +269,18 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     main = Placement(ea, alpha)
     hinge = main.point(c - a, 0.0)
     flap = Placement(hinge, alpha + delta)
-    elastic_axis, hinge_point = np.array(ea), np.array(hinge)
     rest_ea = (ox + a, oz)
     if mounting == "plunge":
         transducer = _zigzag((rest_ea[0], rest_ea[1] + PLUNGE_ANCHOR), ea)
     elif mounting == "pitch":       # ground to the main part, about the elastic axis
-        transducer = _coil(elastic_axis, 0.0, alpha)
+        transducer = _coil(np.array(ea), 0.0, alpha)
     elif mounting == "flap":        # main part to the flap, about the hinge
-        transducer = _coil(hinge_point, alpha, alpha + delta)
+        transducer = _coil(np.array(hinge), alpha, alpha + delta)
     else:
         transducer = None
     return SectionGeometry(
-        main=main, flap=flap, elastic_axis=elastic_axis, hinge=hinge_point,
-        rest_elastic_axis=np.array(rest_ea), shape=outline(a, c),
-        transducer=transducer, mounting=mounting, voltage=v, xi=xi, alpha=alpha, delta=delta)
+        main=main, flap=flap, rest_origin=rest_ea, shape=outline(a, c),
+        polyline=transducer, mounting=mounting, voltage=v, xi=xi, alpha=alpha, delta=delta)
 
 
 def voltage_colour(v: float, scale: float) -> tuple[float, float, float]:

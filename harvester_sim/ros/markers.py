@@ -143,13 +143,12 @@ class SectionMarkers:
         """What changes from one frame to the next, at full state ``x``."""
         g = section_geometry(x, case["mounting"], section=self.section, offset=self.offset)
         frame = {"stamp": stamp_fields(sim_time_s), "main": g.main, "flap": g.flap,
-                 # the points as the placements' floats (the same values as the arrays)
                  "elastic_axis": g.main.origin, "hinge": g.flap.origin,
-                 "plunge": (g.rest_elastic_axis.tolist(), g.main.origin),
+                 "plunge": (g.rest_origin, g.main.origin),
                  "transducer": None, "label": self._label(case, g.voltage)}
-        if g.transducer is not None:
+        if g.polyline is not None:
             scale = self._voltage_scale(g.voltage, sim_time_s)
-            frame["transducer"] = (g.transducer, (*voltage_colour(g.voltage, scale), 1.0))
+            frame["transducer"] = (g.polyline, (*voltage_colour(g.voltage, scale), 1.0))
         return frame
 
     def _label(self, case: dict, v: float) -> str:
