@@ -143,7 +143,6 @@ class SectionMarkers:
         """What changes from one frame to the next, at full state ``x``."""
         g = section_geometry(x, case["mounting"], section=self.section, offset=self.offset)
         frame = {"stamp": stamp_fields(sim_time_s), "main": g.main, "flap": g.flap,
-                 "elastic_axis": g.main.origin, "hinge": g.flap.origin,
                  "plunge": (g.rest_origin, g.main.origin),
                  "transducer": None, "label": self._label(case, g.voltage)}
         if g.polyline is not None:
@@ -169,8 +168,8 @@ class SectionMarkers:
             _set_pose(m[mid], frame["main"])
         for mid in (FLAP_FILL, FLAP_EDGE):
             _set_pose(m[mid], frame["flap"])
-        _set_position(m[ELASTIC_AXIS], frame["elastic_axis"])
-        _set_position(m[HINGE], frame["hinge"])
+        _set_position(m[ELASTIC_AXIS], frame["main"].origin)     # the parts' origins
+        _set_position(m[HINGE], frame["flap"].origin)
         m[PLUNGE].points = [_point(p) for p in frame["plunge"]]
         transducer = m[TRANSDUCER]
         if frame["transducer"] is None:
@@ -208,7 +207,8 @@ class SectionMarkers:
             (px, pz), (qx, qy, qz, qw) = placement.origin, placement.quaternion
             for mid in mids:
                 _POSE.pack_into(data, at[mid], px, 0.0, pz, qx, qy, qz, qw)
-        for mid, (px, pz) in ((ELASTIC_AXIS, frame["elastic_axis"]), (HINGE, frame["hinge"])):
+        for mid, placement in ((ELASTIC_AXIS, frame["main"]), (HINGE, frame["flap"])):
+            px, pz = placement.origin
             _POSITION.pack_into(data, at[mid], px, 0.0, pz)
         _pack_points(data, at["plunge"], frame["plunge"])
         if transducer is not None:

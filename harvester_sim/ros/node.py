@@ -105,7 +105,7 @@ class HarvesterNode(Node):
         self._pending: list[tuple[dict, dict, dict | None]] = []
         self._ahead: dict = {}          # the values once the pending changes are applied
         self._checked = None            # the request the pre-set callback found valid
-        self._topics: dict = {}         # publisher -> its topic name, for the log
+        self._topics: dict = {}         # logged publisher -> its topic name
         self.accepted = self.applied = 0
         self.internal_errors = 0
         self._errors_logged: set = set()
@@ -208,18 +208,22 @@ class HarvesterNode(Node):
         config = {**self.values, "package_version": __version__,
                   "node": self.get_fully_qualified_name()}
         log = McapLogger(path, config)
+
+        def add(pub, kind, qos=None):   # the name kept: rclpy asks rcl for it at every read
+            self._topics[pub] = pub.topic_name
+            log.add_channel(self._topics[pub], type_name(kind), qos)
+
         for name, pubs in self.samples.pubs.items():
             for topic, kind in SAMPLE_TOPICS:
                 log.add_channel(pubs[topic].topic_name, type_name(kind), SAMPLE_QOS)
-            log.add_channel(self.lco_pubs[name].topic_name,
-                            type_name(messages.DiagnosticStatus), SAMPLE_QOS)
+            add(self.lco_pubs[name], messages.DiagnosticStatus, SAMPLE_QOS)
         for pub, _ in self.markers.values():
-            log.add_channel(pub.topic_name, type_name(MarkerArray), MARKER_QOS)
-        log.add_channel(self.inputs_pub.topic_name, type_name(messages.JointState), SAMPLE_QOS)
+            add(pub, MarkerArray, MARKER_QOS)
+        add(self.inputs_pub, messages.JointState, SAMPLE_QOS)
         for sub in self.command_subs.values():
             log.add_channel(sub.topic_name, type_name(messages.Float64), COMMAND_QOS)
-        log.add_channel("/clock", "rosgraph_msgs/msg/Clock")
-        log.add_channel("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+        add(self.clock_pub, messages.Clock)
+        add(self.diag_pub, messages.DiagnosticArray)
         log.add_channel("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
         log.write("/parameter_events", messages.parameter_event(
             self.get_fully_qualified_name(), self.values, 0.0, new=True), 0)
@@ -234,10 +238,7 @@ class HarvesterNode(Node):
             return
         data = msg if isinstance(msg, bytes) else serialize(msg)
         pub.publish(data)
-        topic = self._topics.get(pub)
-        if topic is None:       # rclpy asks rcl for the name at every read
-            topic = self._topics[pub] = pub.topic_name
-        self.log.write_serialized(topic, data, messages.sim_ns(sim_time_s))
+        self.log.write_serialized(self._topics[pub], data, messages.sim_ns(sim_time_s))
 
     # -- the last line of defence -------------------------------------------------
     def _guarded(self, where: str, callback, answer=None):
