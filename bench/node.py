@@ -108,8 +108,11 @@ FLOOR = textwrap.dedent("""
     from harvester_sim.logs.cdr import serialize
     from harvester_sim.march.block_march import LCO_KEYS
     from harvester_sim.logs.writer import McapLogger, type_name
+    from harvester_sim.live.pacing import next_on_grid
     from harvester_sim.ros import messages
     from harvester_sim.ros.markers import SectionMarkers
+    from harvester_sim.ros.node import CLOCK_PERIOD
+    from harvester_sim.ros.outlet import outlet
     from harvester_sim.ros.samples import TOPICS, SampleEncoder
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("bench_floor")
@@ -136,18 +139,23 @@ FLOOR = textwrap.dedent("""
                              {f"key{i}": 1.0 for i in range(30)})
     diagnostics = serialize(messages.diagnostics([status] * 4, 1.0))
     clock = serialize(messages.clock(1.0))
-    tick, next_frame = [0], [0.0]
-    def send(pub, data, ns):
-        pub.publish(data)
-        log.write_serialized(pub.topic_name, data, ns)
+    tick, next_frame, next_clock = [0], [0.0], [0.0]
+    outlets = {pub: outlet(pub) for pub in [*pubs, *others.values()]}
+    def send(pub, data, ns):      # as sim: the publisher's handle, the topic name read once
+        publish, topic = outlets[pub]
+        publish(data)
+        log.write_serialized(topic, data, ns)
     def on_tick():   # what a sample tick of sim sends at the defaults
         i = tick[0] = tick[0] + 1
         ns = 20_000_000 * i
         for pub, data in zip(pubs, samples):
             send(pub, data[i % 500], ns)
-        send(others["clock"], clock, ns)
-        if time.monotonic() >= next_frame[0]:
-            next_frame[0] = max(next_frame[0] + 1 / 30, time.monotonic())
+        now = time.monotonic()
+        if now >= next_clock[0]:
+            next_clock[0] = next_on_grid(next_clock[0], now, CLOCK_PERIOD)
+            send(others["clock"], clock, ns)
+        if now >= next_frame[0]:
+            next_frame[0] = next_on_grid(next_frame[0], now, 1 / 30)
             send(others["markers"], frames[i % 60], ns)
         if i % 25 == 0:
             send(others["lco"], lco, ns)
@@ -168,7 +176,7 @@ FLOOR = textwrap.dedent("""
     log.close()
 """)
 """The middleware's floor at the defaults: a bare rclpy process that publishes and logs,
-as ready bytes, what sim sends in a second (50 samples of four messages, /clock with each,
+as ready bytes, what sim sends in a second (50 samples of four messages, /clock at 20 Hz,
 30 marker frames, 2 lco estimates, 1 diagnostics report), woken as sim is: its spin loop
 calls the tick every 20 ms."""
 
@@ -177,16 +185,18 @@ CEILING = textwrap.dedent("""
     import numpy as np, rclpy
     from rclpy.qos import QoSProfile
     from harvester_sim.logs.writer import McapLogger, type_name
+    from harvester_sim.ros.outlet import outlet
     from harvester_sim.ros.samples import TOPICS, SampleEncoder
     seconds, batch, logged = float(sys.argv[1]), 100, sys.argv[2] == "log"
     rclpy.init()
     node = rclpy.create_node("bench_ceiling")
     qos = QoSProfile(depth=100)
-    pubs = [node.create_publisher(kind, "ceiling/" + topic, qos) for topic, kind in TOPICS]
+    pubs = [outlet(node.create_publisher(kind, "ceiling/" + topic, qos))
+            for topic, kind in TOPICS]
     with tempfile.TemporaryDirectory() as tmp:
         log = McapLogger(tmp + "/ceiling.mcap", {})
         for pub, (_, kind) in zip(pubs, TOPICS):
-            log.add_channel(pub.topic_name, type_name(kind), qos)
+            log.add_channel(pub.topic, type_name(kind), qos)
         encoder, rng = SampleEncoder(), np.random.default_rng(0)
         samples, start, cpu, t = 0, time.perf_counter(), time.process_time(), 0.0
         while time.perf_counter() - start < seconds:
@@ -195,10 +205,10 @@ CEILING = textwrap.dedent("""
             t += 0.02 * batch
             encoded = encoder.encode(full, None, 7.0 * 10.0 * times, times, 0.2, 1.0)
             for i, ns in enumerate(np.rint(1e9 * times).astype(np.int64).tolist()):
-                for pub, data in zip(pubs, encoded):
-                    pub.publish(data[i])
+                for (publish, topic), data in zip(pubs, encoded):
+                    publish(data[i])
                     if logged:
-                        log.write_serialized(pub.topic_name, data[i], ns)
+                        log.write_serialized(topic, data[i], ns)
             samples += batch
         rate = samples / (time.perf_counter() - start)
         cpu = (time.process_time() - cpu) / samples

@@ -8,7 +8,8 @@ import pytest
 
 MODULES = ["harvester_sim.model.nfom", "harvester_sim.reduction.nrom",
            "harvester_sim.march.block_march", "harvester_sim.live.march",
-           "harvester_sim.live.history", "harvester_sim.studies.power_map",
+           "harvester_sim.live.history", "harvester_sim.live.pacing",
+           "harvester_sim.studies.power_map",
            "harvester_sim.studies.optimum_load", "harvester_sim.studies.flutter_table",
            "harvester_sim.studies.gust_response", "harvester_sim.studies.romfom",
            "harvester_sim.logs.reader", "harvester_sim.live.report"]

@@ -53,6 +53,29 @@ def test_parameter_event_bytes(store, node, params):
     _same_as_rosbags(store, msg, "rcl_interfaces/msg/ParameterEvent")
 
 
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(statuses=st.lists(st.tuples(st.integers(0, 255), TEXT, TEXT, TEXT,
+                                   st.lists(st.tuples(TEXT, TEXT), max_size=6)), max_size=4),
+       frame=TEXT, sec=st.integers(-2**31, 2**31 - 1), nanosec=st.integers(0, 2**32 - 1))
+def test_diagnostics_written_directly_are_the_cleaned_rclpy_bytes(store, statuses, frame, sec,
+                                                                  nanosec):
+    """The reports (/diagnostics, lco) are written without rclpy: the same bytes as rclpy's
+    cut and zero-padded, and as an independent serializer's."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from harvester_sim.logs.cdr import _cleaned, _writer
+    msg = DiagnosticArray(status=[DiagnosticStatus(
+        level=bytes([level]), name=name, message=text, hardware_id=hardware,
+        values=[KeyValue(key=k, value=v) for k, v in pairs])
+        for level, name, text, hardware, pairs in statuses])
+    msg.header.frame_id, msg.header.stamp.sec, msg.header.stamp.nanosec = frame, sec, nanosec
+    assert _writer(DiagnosticArray) is not None and _writer(DiagnosticStatus) is not None
+    assert serialize(msg) == _cleaned(msg)
+    _same_as_rosbags(store, msg, "diagnostic_msgs/msg/DiagnosticArray")
+    for status in msg.status:
+        assert serialize(status) == _cleaned(status)
+
+
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(markers=st.lists(st.tuples(TEXT, TEXT, st.lists(st.tuples(FLOAT, FLOAT, FLOAT), max_size=5),
                                   st.lists(st.tuples(FLOAT, FLOAT, FLOAT, FLOAT), max_size=3)),

@@ -291,18 +291,18 @@ def test_clean_shutdown_finishes_the_log(start, probe, tmp_path, sig):
     assert config["model"] == '"nfom"' and float(config["u_star"]) == 7.0
     assert "package_version" in config
     # an independent reader decodes every message; the samples are exactly those due:
-    # one per instant k / sample_rate up to the last simulated time
+    # one per instant k / sample_rate up to the last simulated time logged
     from rosbags.highlevel import AnyReader
-    decoded, last_clock = {}, 0
+    decoded, last = {}, 0
     with AnyReader([path]) as reader:
         for connection, timestamp, raw in reader.messages():
             msg = reader.deserialize(raw, connection.msgtype)
             decoded[connection.topic] = decoded.get(connection.topic, 0) + 1
             if connection.topic == "/clock":
                 assert msg.clock.sec * 10**9 + msg.clock.nanosec == timestamp
-                last_clock = max(last_clock, timestamp)
+            last = max(last, timestamp)
     assert decoded == counts
-    assert counts["/voltage"] == math.floor(last_clock * 1e-9 * FAST["sample_rate"] + 1e-6) + 1
+    assert counts["/voltage"] == math.floor(last * 1e-9 * FAST["sample_rate"] + 1e-6) + 1
 
 
 def test_a_namespace_moves_the_whole_harvester(start, probe):

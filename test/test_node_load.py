@@ -24,7 +24,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.serial]
 rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
 
 LATENCY_P99 = 0.050
 FLAT_OUT_MARGIN = 0.050
@@ -52,11 +51,9 @@ def at_level(diag, level):
 
 
 def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
-    """real_time_factor 1000 cannot be kept up: every tick (one /clock each) is a missed
-    deadline, the achieved factor is reported beside the requested one; back at 1 the
-    WARN clears."""
+    """real_time_factor 1000 cannot be kept up: every tick is a missed deadline, the
+    achieved factor is reported beside the requested one; back at 1 the WARN clears."""
     diag = probe.record(DiagnosticArray, "/diagnostics")
-    clock = probe.record(Clock, "/clock")
     start({"log_path": str(tmp_path / "run.mcap")})
     client = probe.parameters()
     probe.spin_until(lambda: march_status(diag)[1].get("missed_deadlines") == "0", 20,
@@ -76,7 +73,7 @@ def test_overload_is_counted_and_the_warning_clears(start, probe, tmp_path):
     assert 1.0 < achieved < 1000.0
     assert f"real_time_factor {achieved:.3g} of 1000" in status.message, status.message
     assert float(last["lag_steps"]) > 1000.0
-    ticks = sum(float(first["sim_time"]) < stamp(m) <= float(last["sim_time"]) for _, m in clock)
+    ticks = int(last["ticks"]) - int(first["ticks"])
     missed = int(last["missed_deadlines"]) - int(first["missed_deadlines"])
     assert ticks > 50 and abs(missed - ticks) <= 2, (missed, ticks)
 
@@ -106,10 +103,6 @@ def marched(diag, since: int) -> tuple[float, float]:
 def reports(diag, since: int) -> int:
     """March statuses recorded from ``diag[since]`` on."""
     return sum(s.name == "harvester_sim: march" for _, array in diag[since:] for s in array.status)
-
-
-def stamp(msg) -> float:
-    return msg.clock.sec + 1e-9 * msg.clock.nanosec
 
 
 @pytest.mark.parametrize("rate", [0.0, 1.0], ids=["as-fast-as-possible", "real-time"])

@@ -74,10 +74,13 @@ def test_marker_frames_are_the_markers_bytes(store, mounting, states, big, u_sta
 
 
 class _Publisher:
+    """An rclpy publisher as far as the node sends ready bytes: its handle's publish_raw."""
+
     def __init__(self, topic, sent):
         self.topic_name, self.sent = topic, sent
+        self.handle = self
 
-    def publish(self, data):
+    def publish_raw(self, data):
         self.sent.append((self.topic_name, data))
 
 

@@ -50,6 +50,16 @@ class Pacer:
         return max(0, math.floor((self.target(wall_now) - sim_now) / step_seconds + 1e-9))
 
 
+def next_on_grid(due: float, now: float, period: float) -> float:
+    """The first instant after ``now`` of the grid ``due + k period`` (k >= 1): what is
+    done at a wall-clock rate keeps its grid, the instants missed while behind skipped.
+
+    >>> next_on_grid(1.0, 1.01, 0.5), next_on_grid(1.0, 2.2, 0.5)
+    (1.5, 2.5)
+    """
+    return due + period * (math.floor((now - due) / period) + 1)
+
+
 class PieceCost:
     """What a step of the march costs (CPU seconds, publishing included), learnt from the
     pieces marched: the ratio of the costs to the steps, each sum decaying by DECAY per

@@ -11,6 +11,7 @@ independent CDR writer. Layout: XCDR1 (classic CDR), each primitive aligned to i
 """
 from __future__ import annotations
 
+import importlib
 import re
 import struct
 from functools import lru_cache
@@ -130,7 +131,19 @@ def cdr_length(msg) -> int:
 
 
 def serialize(msg) -> bytes:
-    """``serialize_message(msg)`` cut to its exact CDR length, alignment gaps zeroed."""
+    """``serialize_message(msg)`` cut to its exact CDR length, alignment gaps zeroed: for a
+    message of strings, octets and 32-bit integers (diagnostic_msgs, std_msgs/Header) the
+    same bytes written directly (:func:`_writer`), otherwise rclpy's cut and cleaned."""
+    write = _writer(type(msg))
+    if write is None:
+        return _cleaned(msg)
+    out = bytearray(ENCAPSULATION)
+    write(out, msg)
+    return bytes(out)
+
+
+def _cleaned(msg) -> bytes:
+    """rclpy's CDR bytes of ``msg`` cut to the layout's length, its alignment gaps zeroed."""
     from rclpy.serialization import serialize_message
     data = serialize_message(msg)
     length, gaps = layout(msg)
@@ -141,6 +154,73 @@ def serialize(msg) -> bytes:
     for start, end in gaps:
         out[start:end] = _ZEROS[:end - start]
     return bytes(out)
+
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+"""The encapsulation header of little-endian classic CDR (as rmw_fastrtps writes it)."""
+_WORDS = {"int32": struct.Struct("<i"), "uint32": struct.Struct("<I")}
+_LENGTH = _WORDS["uint32"]
+
+
+def _put_string(out: bytearray, text: str) -> None:
+    # 4-byte alignment after the 4-byte header is alignment of the whole buffer
+    out += _ZEROS[:-len(out) & 3]
+    data = text.encode("utf-8")
+    out += _LENGTH.pack(len(data) + 1)
+    out += data
+    out += b"\x00"
+
+
+def _field(name: str, how: str, kind: str, size):
+    """A writer ``(out, msg)`` of one field for :func:`_writer`, None if not written directly."""
+    nested = _writer(_message_class(kind)) if size is None and "/" in kind else None
+    if how == "one":
+        word = _WORDS.get(kind)
+        if kind == "string":
+            return lambda out, msg: _put_string(out, getattr(msg, name))
+        if kind == "octet":                     # rclpy holds an octet as one byte
+            return lambda out, msg: out.extend(getattr(msg, name))
+        if word is not None:
+            def put_word(out, msg):
+                out += _ZEROS[:-len(out) & 3]
+                out += word.pack(getattr(msg, name))
+            return put_word
+        if nested is not None:
+            return lambda out, msg: nested(out, getattr(msg, name))
+        return None
+    put = _put_string if kind == "string" else nested
+    if how != "sequence" or put is None:
+        return None
+
+    def put_sequence(out, msg):
+        items = getattr(msg, name)
+        out += _ZEROS[:-len(out) & 3]
+        out += _LENGTH.pack(len(items))
+        for item in items:
+            put(out, item)
+    return put_sequence
+
+
+def _message_class(kind: str):
+    """The rclpy class of ``pkg/Type`` (``pkg/msg/Type``)."""
+    package, *_, name = kind.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+@lru_cache(maxsize=None)
+def _writer(cls):
+    """A function ``(out, msg)`` that appends the CDR of a ``cls`` message (after the
+    header) to bytearray ``out``, for classes of strings, octets, int32/uint32 and nested
+    such messages and sequences of them: no alignment exceeds 4, so every gap is written
+    as zeros where it falls. None for any other class."""
+    fields = [_field(*entry) for entry in _plan(cls)]
+    if any(f is None for f in fields):
+        return None
+
+    def write(out, msg):
+        for f in fields:
+            f(out, msg)
+    return write
 
 
 def offsets(msg) -> dict[tuple, int]:

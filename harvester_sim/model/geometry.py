@@ -217,7 +217,7 @@ def _zigzag(start, end, coils: int = 6, width: float = 0.07) -> list[tuple[float
     floats: for fifteen points that costs less than array operations."""
     (sx, sz), (ex, ez) = start, end
     ax, az = ex - sx, ez - sz
-    length = float(np.hypot(ax, az))
+    length = math.hypot(ax, az)
     along = (ax / length, az / length) if length > 0 else (0.0, -1.0)
     cx, cz = -along[1], along[0]
     points = [(sx, sz), (sx + 0.15 * ax, sz + 0.15 * az)]
@@ -289,8 +289,8 @@ def voltage_colour(v: float, scale: float) -> tuple[float, float, float]:
     if not (scale > 0 and math.isfinite(v)):
         return NEUTRAL
     t = max(-1.0, min(1.0, v / scale))
-    end = POSITIVE if t >= 0 else NEGATIVE
-    return tuple(n + abs(t) * (e - n) for n, e in zip(NEUTRAL, end))
+    (nr, ng, nb), (er, eg, eb), w = NEUTRAL, POSITIVE if t >= 0 else NEGATIVE, abs(t)
+    return (nr + w * (er - nr), ng + w * (eg - ng), nb + w * (eb - nb))
 
 
 def section_label(model: str, case: dict, v: float) -> str:

@@ -49,7 +49,7 @@ from .. import __version__
 from ..live import units
 from ..live.commands import Command
 from ..live.march import LiveMarch
-from ..live.pacing import Pacer, PieceCost
+from ..live.pacing import Pacer, PieceCost, next_on_grid
 from ..live.parameters import BY_NAME, PARAMETERS, check, defaults, doubles
 from ..live.report import Report, lco_line, si_keys
 from ..live.sampling import TOLERANCE, Sampler
@@ -59,6 +59,7 @@ from ..model.system import INPUT_NAMES
 from . import messages
 from .descriptors import check_overrides, descriptor, integers_as_doubles
 from .markers import SectionMarkers, model_offsets
+from .outlet import outlet
 from .samples import TOPICS as SAMPLE_TOPICS
 from .samples import SamplePublisher
 from .startup import STARTUP_ERRORS, init, one_line, quiet
@@ -76,6 +77,7 @@ LOOKAHEAD = 0.2             # wall seconds of steps a paced tick marches ahead (
                             # the next ticks: one march per LOOKAHEAD, not per sample)
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
+CLOCK_PERIOD = 0.05         # wall seconds between two /clock messages, at most (20 Hz)
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
 SAMPLE_QOS = QoSProfile(depth=100)   # bursts of samples when running faster than real time
 MARKER_QOS = QoSProfile(depth=10)    # a display stream: only the newest frames matter
@@ -105,7 +107,7 @@ class HarvesterNode(Node):
         self._pending: list[tuple[dict, dict, dict | None]] = []
         self._ahead: dict = {}          # the values once the pending changes are applied
         self._checked = None            # the request the pre-set callback found valid
-        self._topics: dict = {}         # logged publisher -> its topic name
+        self._outlets: dict = {}        # logged publisher -> its Outlet
         self.accepted = self.applied = 0
         self.internal_errors = 0
         self._errors_logged: set = set()
@@ -126,7 +128,7 @@ class HarvesterNode(Node):
         self._first_tick = True
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
-        self._next_markers = now
+        self._next_markers = self._next_clock = now
         self.report = Report(now, self.march.sim_time, self.march.steps)
         self.sampler = Sampler(self.sample_rate, self.march.sim_time)
         self._publish_samples(self.march.current())       # instant 0: the initial state
@@ -209,9 +211,9 @@ class HarvesterNode(Node):
                   "node": self.get_fully_qualified_name()}
         log = McapLogger(path, config)
 
-        def add(pub, kind, qos=None):   # the name kept: rclpy asks rcl for it at every read
-            self._topics[pub] = pub.topic_name
-            log.add_channel(self._topics[pub], type_name(kind), qos)
+        def add(pub, kind, qos=None):
+            self._outlets[pub] = outlet(pub)
+            log.add_channel(self._outlets[pub].topic, type_name(kind), qos)
 
         for name, pubs in self.samples.pubs.items():
             for topic, kind in SAMPLE_TOPICS:
@@ -237,8 +239,9 @@ class HarvesterNode(Node):
             pub.publish(msg)
             return
         data = msg if isinstance(msg, bytes) else serialize(msg)
-        pub.publish(data)
-        self.log.write_serialized(self._topics[pub], data, messages.sim_ns(sim_time_s))
+        publish, topic = self._outlets[pub]
+        publish(data)
+        self.log.write_serialized(topic, data, messages.sim_ns(sim_time_s))
 
     # -- the last line of defence -------------------------------------------------
     def _guarded(self, where: str, callback, answer=None):
@@ -494,9 +497,8 @@ class HarvesterNode(Node):
             self._march()
         if self.markers and now >= self._next_markers:
             # a display rate in wall time, apart from the march and its samples
-            period = 1.0 / self.values["marker_rate"]
-            # the next frame on the frame grid, frames missed while behind skipped
-            self._next_markers += period * (math.floor((now - self._next_markers) / period) + 1)
+            self._next_markers = next_on_grid(self._next_markers, now,
+                                              1.0 / self.values["marker_rate"])
             self._publish_markers()
         if self.march.fault and self.reported_fault != self.march.fault:
             self.reported_fault = self.march.fault
@@ -531,9 +533,11 @@ class HarvesterNode(Node):
             if wall >= (TICK_BUDGET if self.pacer.unpaced else TICK_WALL_LIMIT):
                 break
         if marched:
-            t = self.march.sim_time
-            self._clock_frame.pack(("clock", "sec"), "iI", *messages.stamp_fields(t))
-            self._publish(self.clock_pub, self._clock_frame.bytes(), t)
+            if now >= self._next_clock:
+                self._next_clock = next_on_grid(self._next_clock, now, CLOCK_PERIOD)
+                t = self.march.sim_time
+                self._clock_frame.pack(("clock", "sec"), "iI", *messages.stamp_fields(t))
+                self._publish(self.clock_pub, self._clock_frame.bytes(), t)
             self.report.marched(time.monotonic(), self.march.sim_time, self.march.steps)
         if not self.pacer.unpaced and not self.march.fault:
             if owed > 0:

@@ -16,6 +16,7 @@ from ..logs.cdr import Batch
 from ..model.system import DELTA, DELTA_DOT, XI, XI_DOT, V
 from ..model.wing import SampleScales
 from . import messages
+from .outlet import outlet
 
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
           ("joint_states", messages.JointState), ("state", messages.JointState))
@@ -82,9 +83,8 @@ class SamplePublisher:
         self.pubs = {name: {topic: node.create_publisher(
             kind, f"{name}/{topic}" if several else topic, qos) for topic, kind in TOPICS}
             for name in systems}
-        # rclpy asks rcl for a publisher's topic name at every read: asked once here
-        self._sends = {name: {topic: (pub.publish, pub.topic_name) for topic, pub in pubs.items()}
-                       for name, pubs in self.pubs.items()}
+        self._outlets = {name: {topic: outlet(pub) for topic, pub in pubs.items()}
+                         for name, pubs in self.pubs.items()}
         self.encoders = {}
         self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
         self.log = None                                      # the model reuses its layout
@@ -108,7 +108,7 @@ class SamplePublisher:
         for name, encoder in self.encoders.items():
             z = chunk.reduced[name][rows] if encoder.reduced is not None else None
             data = encoder.encode(chunk.full[name][rows], z, tau, t, chi, r, self.scales)
-            encoded += [(*self._sends[name][topic], rows_data)
+            encoded += [(*self._outlets[name][topic], rows_data)
                         for (topic, _), rows_data in zip(TOPICS, data)]
         return np.rint(1e9 * t).astype(np.int64).tolist(), encoded
 
