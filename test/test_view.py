@@ -26,6 +26,7 @@ pytest.importorskip("websockets")
 from rclpy.serialization import deserialize_message  # noqa: E402
 
 from harvester_sim.logs.ros2_profile import message_definition  # noqa: E402
+from harvester_sim.ros.node import CLOCK_PERIOD  # noqa: E402
 
 PER_MODEL = ("voltage", "power", "joint_states", "state", "lco", "markers")
 GLOBAL = ("/clock", "/diagnostics", "/parameter_events", "/rosout")
@@ -384,5 +385,6 @@ def test_soak_the_stream_keeps_up_and_the_node_keeps_its_deadlines(start, view, 
         if r.get("published", 0) >= 5:
             assert r["received"] >= 0.99 * r["published"], (topic, r)
     # not a vacuous comparison: the streams ran (their rates depend on the machine's load)
-    for topic, nominal in (("/nfom/markers", 30.0), ("/nrom/voltage", 50.0), ("/clock", 100.0)):
+    for topic, nominal in (("/nfom/markers", 30.0), ("/nrom/voltage", 50.0),
+                           ("/clock", 1.0 / CLOCK_PERIOD)):
         assert result[topic]["received"] >= 0.5 * nominal * (SOAK_SECONDS - 2), (topic, result)
