@@ -43,13 +43,25 @@ WING = {"semichord": 0.1, "omega_alpha": 25.0, "capacitance": 1e-7, "span": 0.5}
 def test_si_samples_are_the_scaled_messages(rows, mounting, u_star, chi, r, data):
     """voltage, power and joint_states of an SI batch are the paper's messages of the
     states scaled column by column; P = V^2/R to rounding; state is the paper's."""
+    full = np.array(data.draw(st.lists(st.lists(st.floats(-10, 10), min_size=V + 1,
+                                                max_size=V + 1), min_size=rows, max_size=rows)))
+    _check_si_samples(full, mounting, u_star, chi, r)
+
+
+def test_si_power_is_v_times_v():
+    """A voltage whose pow(v, 2) is not v * v (found by the property test above)."""
+    full = np.zeros((1, V + 1))
+    full[0, V] = 2.0651509011784324
+    _check_si_samples(full, "plunge", 1.0, 1.0, 1.0)
+
+
+def _check_si_samples(full, mounting, u_star, chi, r):
+    rows = len(full)
     case = {**defaults(), **WING, "units": "si", "mounting": mounting, "u_star": u_star,
             "chi": chi, "r": r}
     scales = units.scales(case)
     resistance = r / (WING["omega_alpha"] * WING["capacitance"])
     assert scales.load_resistance == pytest.approx(resistance, rel=1e-12)
-    full = np.array(data.draw(st.lists(st.lists(st.floats(-10, 10), min_size=V + 1,
-                                                max_size=V + 1), min_size=rows, max_size=rows)))
     tau, t = np.arange(rows) * 0.05, np.arange(rows) * 0.02
     encoder = SampleEncoder()
     si = encoder.encode(full, None, tau, t, chi, r, scales)
@@ -59,7 +71,8 @@ def test_si_samples_are_the_scaled_messages(rows, mounting, u_star, chi, r, data
         assert si[0][i] == serialize(messages.Float64(data=scaled[V]))
         assert si[2][i] == serialize(messages.joint_states(scaled, float(t[i])))
         assert si[3][i] == paper[3][i]                          # state: the model's own
-        assert si[1][i] == serialize(messages.Float64(data=scales.power * x[V] ** 2))
+        # v * v, as messages.power: libm's pow(v, 2) may differ from it in the last bit
+        assert si[1][i] == serialize(messages.Float64(data=scales.power * (x[V] * x[V])))
         assert scales.power * x[V] ** 2 == pytest.approx(scaled[V] ** 2 / resistance,
                                                          rel=1e-12, abs=1e-300)
     assert scales.row[XI] == WING["semichord"] and scales.row[DELTA] == 1.0

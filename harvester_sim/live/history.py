@@ -51,7 +51,7 @@ class History:
         self.after: int | None = None    # remembered states from the newest crossing on
         # the staged block: its rows remembered, the buffer row of the first, and per
         # staged state the cycles and the states after the newest crossing once remembered
-        self._staged: tuple = (range(0), 0, [], [])
+        self._staged: tuple = (range(0), 0, np.zeros(0), np.zeros(0))
 
     def __len__(self) -> int:
         return self.end - self.start
@@ -90,31 +90,25 @@ class History:
         k = 0 if handed <= rows.start else min(len(rows), -(-(handed - rows.start) // rows.step))
         if k > self.end - start:
             self.end = start + k
-            self.cycles, self.after = cycles[k - 1], after[k - 1]
+            self.cycles, self.after = int(cycles[k - 1]), int(after[k - 1])
+            if self.after < 0:
+                self.after = None
 
-    def _count(self, at: slice, reference: int) -> tuple[list, list]:
+    def _count(self, at: slice, reference: int) -> tuple[np.ndarray, np.ndarray]:
         """Per staged state (rows ``at`` of the buffers): the cycle count and the states
-        from the newest crossing on once it is remembered."""
-        cycles, after = self.cycles, self.after
-        previous = {name: (float(self._full[name][at.start - 1, reference])
-                           if at.start > self.start else None) for name in self.models}
-        columns = [self._full[name][at, reference].tolist() for name in self.models]
-        counts, afters = [], []
-        for i in range(at.stop - at.start):  # a few dozen states a block: plain floats
-            crossed = False
-            for name, column in zip(self.models, columns):
-                y, p = column[i], previous[name]
-                crossed |= p is not None and p < 0.0 <= y
-                previous[name] = y
-            if crossed:
-                after = 1
-            elif after is not None:
-                after += 1
-            if after == SETTLE_SAMPLES:
-                cycles += 1
-            counts.append(cycles)
-            afters.append(after)
-        return counts, afters
+        from the newest crossing on (-1: no crossing yet) once it is remembered."""
+        n = at.stop - at.start
+        crossed = np.zeros(n, dtype=bool)
+        joined = at.start > self.start       # the newest remembered state precedes the block
+        for name in self.models:
+            y = self._full[name][at.start - joined:at.stop, reference]
+            crossed[1 - joined:] |= (y[:-1] < 0.0) & (y[1:] >= 0.0)
+        index = np.arange(n)
+        newest = np.maximum.accumulate(np.where(crossed, index, -1))
+        carried = -1 if self.after is None else self.after + 1
+        after = np.where(newest >= 0, index - newest + 1,
+                         carried + index if carried >= 0 else -1)
+        return self.cycles + np.cumsum(after == SETTLE_SAMPLES), after
 
     def _reserve(self, count: int) -> None:
         """Room for ``count`` states after the remembered ones: forgotten rows are dropped

@@ -69,7 +69,8 @@ MAX_TICK = 0.02             # ... and the longest: staged changes and timeouts w
 TICK_BUDGET = 0.005         # wall seconds of marching per unpaced tick: a request waits
                             # about one tick; a paced tick's pieces are sized to it
 SWITCH_INTERVAL = 0.0005    # seconds a thread may hold the GIL while another waits (5 ms default)
-FLAT_OUT_EVENTS = 20        # events served between two ticks marching as fast as possible
+FLAT_OUT_EVENTS = 4         # events served between two ticks marching as fast as possible
+                            # (an empty spin_once(0) costs ~40 us of a 5 ms tick)
 TICK_WALL_LIMIT = 0.02      # wall seconds after which a paced tick stops catching up
 PIECE = TICK_BUDGET         # seconds per piece when unpaced (one a tick: a piece's own cost
                             # is ~0.1 ms); the budget is overrun by at most one
@@ -77,6 +78,8 @@ LOOKAHEAD = 0.2             # wall seconds of steps a paced tick marches ahead (
                             # the next ticks: one march per LOOKAHEAD, not per sample)
 DIAGNOSTICS_PERIOD = 1.0    # wall seconds
 LCO_PERIOD = 0.5            # wall seconds
+LCO_TAU = 2000.0            # ... and at most this much tau apart: faster than real time a
+                            # tracker (mppt) reads the new case within LCO_TAU of its change
 CLOCK_PERIOD = 0.05         # wall seconds between two /clock messages, at most (20 Hz)
 STATUS_PERIOD = 10.0        # wall seconds between status lines on the terminal
 SAMPLE_QOS = QoSProfile(depth=100)   # bursts of samples when running faster than real time
@@ -128,6 +131,7 @@ class HarvesterNode(Node):
         self._first_tick = True
         self.reported_fault = None
         self._last_lco = self._last_diag = self._last_status = now
+        self._last_lco_tau = self.march.tau
         self._next_markers = self._next_clock = now
         self.report = Report(now, self.march.sim_time, self.march.steps)
         self.sampler = Sampler(self.sample_rate, self.march.sim_time)
@@ -487,8 +491,9 @@ class HarvesterNode(Node):
         now = time.monotonic()
         self._apply_pending()
         self._expire_commands(now)
-        if now - self._last_lco >= LCO_PERIOD:
-            self._last_lco = now
+        if (now - self._last_lco >= LCO_PERIOD
+                or abs(self.march.tau - self._last_lco_tau) >= LCO_TAU):
+            self._last_lco, self._last_lco_tau = now, self.march.tau
             self._publish_lco()
         if now - self._last_diag >= DIAGNOSTICS_PERIOD:
             self._last_diag = now
