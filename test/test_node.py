@@ -29,6 +29,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from harvester_sim.model.system import V  # noqa: E402
+from harvester_sim.ros.node import LCO_TAU  # noqa: E402
 
 FAST = {"real_time_factor": 0.0, "sample_rate": 70.0, "log_path": ""}
 """As fast as possible; 70 samples per simulated second = one every 20 steps at U* = 7
@@ -293,16 +294,21 @@ def test_clean_shutdown_finishes_the_log(start, probe, tmp_path, sig):
     # an independent reader decodes every message; the samples are exactly those due:
     # one per instant k / sample_rate up to the last simulated time logged
     from rosbags.highlevel import AnyReader
-    decoded, last = {}, 0
+    decoded, last, estimated = {}, 0, []
     with AnyReader([path]) as reader:
         for connection, timestamp, raw in reader.messages():
             msg = reader.deserialize(raw, connection.msgtype)
             decoded[connection.topic] = decoded.get(connection.topic, 0) + 1
             if connection.topic == "/clock":
                 assert msg.clock.sec * 10**9 + msg.clock.nanosec == timestamp
+            if connection.topic == "/lco":
+                estimated.append(float({kv.key: kv.value for kv in msg.values}["tau"]))
             last = max(last, timestamp)
     assert decoded == counts
     assert counts["/voltage"] == math.floor(last * 1e-9 * FAST["sample_rate"] + 1e-6) + 1
+    # as fast as possible an estimate comes at least every LCO_TAU (plus one tick's march)
+    gaps = np.diff(estimated)
+    assert len(estimated) >= 3 and gaps.max() < 1.5 * LCO_TAU, gaps
 
 
 def test_a_namespace_moves_the_whole_harvester(start, probe):
