@@ -268,12 +268,15 @@ def test_clean_shutdown_finishes_the_log(start, probe, tmp_path, sig):
     from mcap.reader import make_reader
     path = tmp_path / "runs" / "run.mcap"
     lco = probe.record(DiagnosticStatus, "/lco")
+    diag = probe.record(DiagnosticArray, "/diagnostics")
     node = start({**FAST, "log_path": str(path)})
     client = probe.parameters()
     probe.spin_until(lambda: len(lco) >= 2, 20, "two lco estimates")
     (result,) = probe.set(client, u_star=7.25)
     assert result.successful
     probe.spin_until(lambda: values(lco[-1][1])["u_star"] == "7.25", 10, "the change applied")
+    # flat out the estimates come every LCO_TAU, sooner than the first report (1 wall s)
+    probe.spin_until(lambda: diag, 10, "a diagnostics report")
     assert node.stop(sig) == 0, node.output
     with open(path, "rb") as f:
         reader = make_reader(f)
