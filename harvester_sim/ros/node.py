@@ -219,9 +219,9 @@ class HarvesterNode(Node):
             self._outlets[pub] = outlet(pub)
             log.add_channel(self._outlets[pub].topic, type_name(kind), qos)
 
-        for name, pubs in self.samples.pubs.items():
+        for name, outlets in self.samples.outlets.items():
             for topic, kind in SAMPLE_TOPICS:
-                log.add_channel(pubs[topic].topic_name, type_name(kind), SAMPLE_QOS)
+                log.add_channel(outlets[topic].topic, type_name(kind), SAMPLE_QOS)
             add(self.lco_pubs[name], messages.DiagnosticStatus, SAMPLE_QOS)
         for pub, _ in self.markers.values():
             add(pub, MarkerArray, MARKER_QOS)

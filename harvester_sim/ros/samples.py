@@ -74,7 +74,8 @@ class SamplePublisher:
     systems : model name -> its system (``basis`` None for the NFOM).
     qos : the QoS profile of the sample topics.
 
-    ``scales`` (None: the paper's units) are the SI factors of the current case
+    ``pubs`` and ``outlets`` (:mod:`.outlet`) are model -> topic -> publisher and its
+    outlet. ``scales`` (None: the paper's units) are the SI factors of the current case
     (harvester_sim.live.units.scales), set by the node when a case is applied.
     """
 
@@ -83,8 +84,8 @@ class SamplePublisher:
         self.pubs = {name: {topic: node.create_publisher(
             kind, f"{name}/{topic}" if several else topic, qos) for topic, kind in TOPICS}
             for name in systems}
-        self._outlets = {name: {topic: outlet(pub) for topic, pub in pubs.items()}
-                         for name, pubs in self.pubs.items()}
+        self.outlets = {name: {topic: outlet(pub) for topic, pub in pubs.items()}
+                        for name, pubs in self.pubs.items()}
         self.encoders = {}
         self._made: dict[int | None, SampleEncoder] = {}    # by reduced size: a rebuild of
         self.log = None                                      # the model reuses its layout
@@ -108,7 +109,7 @@ class SamplePublisher:
         for name, encoder in self.encoders.items():
             z = chunk.reduced[name][rows] if encoder.reduced is not None else None
             data = encoder.encode(chunk.full[name][rows], z, tau, t, chi, r, self.scales)
-            encoded += [(*self._outlets[name][topic], rows_data)
+            encoded += [(*self.outlets[name][topic], rows_data)
                         for (topic, _), rows_data in zip(TOPICS, data)]
         return np.rint(1e9 * t).astype(np.int64).tolist(), encoded
 
