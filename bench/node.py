@@ -12,9 +12,11 @@
 2. **As fast as possible** (budget: 150 000 steps/s, 3x the 44 000 of the node before;
    0.7 of the ceiling). ``sim`` at real_time_factor 0 with the log (nfom, U* = 7), its
    steps per second from its /diagnostics, beside the ceiling: a bare rclpy process that
-   publishes and logs the same four messages per sample (ready CDR bytes, the same
-   logger) as fast as it can. Then with ``log_path: ''`` beside ``LiveMarch.advance`` alone
-   and beside the same bare process publishing without the log.
+   sends the same four messages per sample as sim does (ready CDR bytes of sim's states,
+   published where a subscription listens: none here; every one logged by the same
+   logger, which keeps up: a sample still queued at the end does not count) as fast as it
+   can. Then with ``log_path: ''`` beside ``LiveMarch.advance`` alone and beside the same
+   bare process without the log.
 3. **A fleet** (budget: 0 missed deadlines, every due sample). FLEET harvesters at the
    defaults, each namespaced (``-r __ns:=/wingN``), for FLEET_SECONDS at real time; another
    process receives every wing's ``joint_states``; the total CPU and memory.
@@ -141,15 +143,16 @@ FLOOR = textwrap.dedent("""
     clock = serialize(messages.clock(1.0))
     tick, next_frame, next_clock = [0], [0.0], [0.0]
     outlets = {pub: outlet(pub) for pub in [*pubs, *others.values()]}
-    def send(pub, data, ns):      # as sim: the publisher's handle, the topic name read once
-        publish, topic = outlets[pub]
-        publish(data)
+    def send(pub, data, ns, heard=True):   # as sim: the publisher's handle, the topic
+        publish, topic, _ = outlets[pub]     # name read once, samples where heard
+        if heard:
+            publish(data)
         log.write_serialized(topic, data, ns)
     def on_tick():   # what a sample tick of sim sends at the defaults
         i = tick[0] = tick[0] + 1
         ns = 20_000_000 * i
         for pub, data in zip(pubs, samples):
-            send(pub, data[i % 500], ns)
+            send(pub, data[i % 500], ns, outlets[pub].listeners())
         now = time.monotonic()
         if now >= next_clock[0]:
             next_clock[0] = next_on_grid(next_clock[0], now, CLOCK_PERIOD)
@@ -187,7 +190,11 @@ CEILING = textwrap.dedent("""
     from harvester_sim.logs.writer import McapLogger, type_name
     from harvester_sim.ros.outlet import outlet
     from harvester_sim.ros.samples import TOPICS, SampleEncoder
+    from harvester_sim.live.march import LiveMarch
+    from harvester_sim.live.parameters import defaults
     seconds, batch, logged = float(sys.argv[1]), 100, sys.argv[2] == "log"
+    BACKLOG = 100_000               # messages queued for the log at most
+    STEPS, ORBIT = 28, 20_000       # steps a sample at the defaults; samples sent over again
     rclpy.init()
     node = rclpy.create_node("bench_ceiling")
     qos = QoSProfile(depth=100)
@@ -197,21 +204,31 @@ CEILING = textwrap.dedent("""
         log = McapLogger(tmp + "/ceiling.mcap", {})
         for pub, (_, kind) in zip(pubs, TOPICS):
             log.add_channel(pub.topic, type_name(kind), qos)
-        encoder, rng = SampleEncoder(), np.random.default_rng(0)
+        # sim's states (nfom, U* = 7), so that the log compresses as sim's does
+        live = LiveMarch(defaults())
+        states = live.advance(STEPS * ORBIT).full["nfom"][STEPS - 1::STEPS]
+        encoder = SampleEncoder()
         samples, start, cpu, t = 0, time.perf_counter(), time.process_time(), 0.0
         while time.perf_counter() - start < seconds:
-            full = rng.normal(size=(batch, 15))
+            row = samples % ORBIT
+            full = states[row:row + batch]
             times = t + 0.02 * np.arange(batch)
             t += 0.02 * batch
             encoded = encoder.encode(full, None, 7.0 * 10.0 * times, times, 0.2, 1.0)
+            heard = [listeners() for _, _, listeners in pubs]    # as sim, once a piece
             for i, ns in enumerate(np.rint(1e9 * times).astype(np.int64).tolist()):
-                for (publish, topic), data in zip(pubs, encoded):
-                    publish(data[i])
+                for (publish, topic, _), data, on in zip(pubs, encoded, heard):
+                    if on:
+                        publish(data[i])
                     if logged:
                         log.write_serialized(topic, data[i], ns)
             samples += batch
-        rate = samples / (time.perf_counter() - start)
-        cpu = (time.process_time() - cpu) / samples
+            while log.backlog > BACKLOG:   # as in sim, the log keeps up with what is sent
+                time.sleep(0.001)
+        # what is still queued is not logged yet: only the samples written count
+        done = samples - log.backlog / len(TOPICS)
+        rate = done / (time.perf_counter() - start)
+        cpu = (time.process_time() - cpu) / done
         log.close()
     print(rate, cpu)
 """)
@@ -458,14 +475,14 @@ def report_fast(tmp: str, diagnostics: Diagnostics) -> None:
           f"samples/s (budget 150 000 steps/s), {1e6 * logged_cpu * per_sample:.0f} us "
           f"of CPU a sample")
     print(f"   ceiling            {ceiling * per_sample:9.0f} steps/s = {ceiling:7.0f} "
-          f"samples/s: bare rclpy publishing and logging the same messages"
+          f"samples/s: bare rclpy sending and logging the same messages"
           f", {1e6 * ceiling_cpu:.0f} us of CPU a sample")
     print(f"   node / ceiling {logged / per_sample / ceiling:.2f} in rate, "
           f"{ceiling_cpu / (logged_cpu * per_sample):.2f} in CPU a sample (budget 0.7)")
     print(f"   node, log disabled {unlogged:9.0f} steps/s   bare LiveMarch.advance "
           f"{bare:9.0f} steps/s   node / bare {unlogged / bare:.2f}")
-    print(f"   ceiling, no log    {publishing * per_sample:9.0f} steps/s: bare rclpy publishing "
-          f"the same messages   node, log disabled / it "
+    print(f"   ceiling, no log    {publishing * per_sample:9.0f} steps/s: the same bare process "
+          f"without the log   node, log disabled / it "
           f"{unlogged / per_sample / publishing:.2f}")
     print(f"   {load()}")
 

@@ -175,6 +175,21 @@ def test_a_bag_folder_is_what_rosbag2_and_rosbags_read(tmp_path):
     assert read_log(bag).path == log.path and read_log(bag).complete   # the folder names its file
 
 
+def test_backlog_counts_what_waits_for_the_writer(tmp_path):
+    """``backlog``: the messages written and not yet in the MCAP writer; none after flush,
+    and all of them read back."""
+    log = McapLogger(tmp_path / "run.mcap", {}, flush_interval=3600.0)
+    log.add_channel("/voltage", "std_msgs/msg/Float64")
+    data = bytes(12)
+    for i in range(7):
+        log.write_serialized("/voltage", data, i)
+    assert log.backlog == 7
+    log.flush()
+    assert log.backlog == 0
+    log.close()
+    assert [m[1] for m in read_log(tmp_path / "run.mcap").messages] == list(range(7))
+
+
 def test_log_paths_refused_before_anything_is_written(tmp_path):
     """Nothing is overwritten; one missing folder level is created, more is a typo."""
     _write(tmp_path / "one" / "run.mcap", n=1)               # the folder is created

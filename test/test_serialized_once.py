@@ -74,7 +74,8 @@ def test_marker_frames_are_the_markers_bytes(store, mounting, states, big, u_sta
 
 
 class _Publisher:
-    """An rclpy publisher as far as the node sends ready bytes: its handle's publish_raw."""
+    """An rclpy publisher as far as the node sends ready bytes: its handle's publish_raw,
+    to one subscription."""
 
     def __init__(self, topic, sent):
         self.topic_name, self.sent = topic, sent
@@ -82,6 +83,9 @@ class _Publisher:
 
     def publish_raw(self, data):
         self.sent.append((self.topic_name, data))
+
+    def get_subscription_count(self):
+        return 1
 
 
 class _Node:
@@ -124,3 +128,53 @@ def test_samples_encoded_with_their_block_are_the_samples_encoded_when_due(model
         sent[by_block], encodings[by_block], blocks[by_block] = node.sent, len(count), len(seen)
     assert sent[True] == sent[False] and len(sent[True]) > 0
     assert encodings[True] <= blocks[True]             # one encoding per block at most
+
+
+
+class _Log:
+    def __init__(self):
+        self.written = []
+
+    def write_serialized(self, topic, data, ns):
+        self.written.append((topic, data, ns))
+
+
+_TOPICS = ["voltage", "power", "joint_states", "state"]
+
+
+@settings(max_examples=30, deadline=None)
+@given(pieces=st.lists(st.tuples(st.integers(1, 90), st.sets(st.sampled_from(_TOPICS))),
+                       min_size=1, max_size=12),
+       ahead=st.sampled_from([0, 280]), logged=st.booleans())
+def test_samples_go_out_where_a_subscription_listens_and_all_are_logged(pieces, ahead, logged):
+    """With subscriptions coming and going between pieces, each piece's samples go out on
+    the topics listened to at its publication, the same bytes as when every topic is
+    listened to; the log has every sample; unheard and unlogged, nothing is encoded."""
+    from harvester_sim.live.march import LiveMarch
+    from harvester_sim.live.parameters import defaults
+    from harvester_sim.live.sampling import Sampler
+    from harvester_sim.ros.samples import SamplePublisher
+    runs = {}
+    for everyone in (True, False):
+        march, node, sampler = LiveMarch(defaults()), _Node(), Sampler(333.0, 0.0)
+        samples, log, encodings = SamplePublisher(node, march.systems, None), _Log(), []
+        encode = samples._encode
+        samples._encode = lambda *args: encodings.append(1) or encode(*args)
+        samples.log = log if logged else None
+        per_piece = []
+        for n, heard in pieces:
+            heard = set(_TOPICS) if everyone else heard
+            samples.outlets["nfom"] = {
+                topic: send._replace(listeners=lambda on=topic in heard: int(on))
+                for topic, send in samples.outlets["nfom"].items()}
+            before = len(node.sent)
+            samples.publish_due(march.advance(n, ahead=ahead), sampler, 0.2, 1.0)
+            per_piece.append(node.sent[before:])
+        runs[everyone] = per_piece, log.written, len(encodings)
+    (every, every_logged, _), (sent, logged_, encoded) = runs[True], runs[False]
+    assert sum(map(len, every)) > 0
+    for (_, heard), all_sent, got in zip(pieces, every, sent):
+        assert got == [(topic, data) for topic, data in all_sent if topic in heard]
+    assert logged_ == every_logged and (len(logged_) > 0) == logged
+    if not logged and not any(heard for _, heard in pieces):
+        assert encoded == 0

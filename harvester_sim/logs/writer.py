@@ -182,6 +182,11 @@ class McapLogger:
             raise ValueError(f"topic {topic!r} has no channel: call add_channel first") from None
         self._queue.append((channel, int(sim_time_ns), bytes(data)))
 
+    @property
+    def backlog(self) -> int:
+        """Messages queued by ``write`` and not yet in the MCAP writer."""
+        return len(self._queue)
+
     def flush(self) -> None:
         """Move everything queued to disk now (one chunk), fsync'd."""
         with self._lock:

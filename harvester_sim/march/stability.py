@@ -291,8 +291,12 @@ def march_stable(system: PolynomialSystem, x0: np.ndarray, n_steps: int, dt: flo
         with np.errstate(over="ignore", invalid="ignore"):
             x_end, s = march_piece(system, x, k * m, dt / m, m, backend=backend,
                                    inputs=None if inputs is None else inputs[pos:pos + k])
-            inside = (np.abs(system.reconstruct(s)) <= bound).all(axis=1)   # NaN: outside
-        first_out = k if inside.all() else int(np.argmin(inside))
+            size = np.abs(system.reconstruct(s))
+        if size.max() <= bound:                # the usual stretch (NaN compares False)
+            first_out = k
+        else:
+            inside = (size <= bound).all(axis=1)                         # NaN: outside
+            first_out = k if inside.all() else int(np.argmin(inside))
         reached = np.maximum(spring_amplitude(system, s[:first_out]), start)
         if guard.needed(reached) > m:                        # too few sub-steps: again,
             grown = np.minimum(reached, np.maximum(guard.recent, start) * _BAND)

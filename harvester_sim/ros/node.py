@@ -243,9 +243,9 @@ class HarvesterNode(Node):
             pub.publish(msg)
             return
         data = msg if isinstance(msg, bytes) else serialize(msg)
-        publish, topic = self._outlets[pub]
-        publish(data)
-        self.log.write_serialized(topic, data, messages.sim_ns(sim_time_s))
+        send = self._outlets[pub]
+        send.publish(data)
+        self.log.write_serialized(send.topic, data, messages.sim_ns(sim_time_s))
 
     # -- the last line of defence -------------------------------------------------
     def _guarded(self, where: str, callback, answer=None):

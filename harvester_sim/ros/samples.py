@@ -4,7 +4,8 @@ once, published and logged as the same bytes.
 The messages are those of :mod:`.messages` (the same content, byte for byte), built for
 all the samples of a march piece at once by :class:`~harvester_sim.logs.cdr.Batch`: a
 sample costs four publications of ready CDR bytes and four log appends, not four message
-conversions and serialisations.
+conversions and serialisations. A sample goes out on the topics with a subscription
+matched at its piece's publication (asked once a piece); the log has every sample.
 """
 from __future__ import annotations
 
@@ -102,16 +103,21 @@ class SamplePublisher:
             self.encoders[name] = self._made[q]
 
     def _encode(self, chunk, rows: np.ndarray, chi: float, r: float) -> tuple[list, list]:
-        """(stamps in ns, [(publish, topic name, [bytes of each row])] in the order of
-        publication: model by model, topic by topic)."""
+        """(stamps in ns, [(outlet, [bytes of each row])] in the order of publication:
+        model by model, topic by topic)."""
         tau, t = chunk.tau[rows], chunk.sim_time[rows]
         encoded = []
         for name, encoder in self.encoders.items():
             z = chunk.reduced[name][rows] if encoder.reduced is not None else None
             data = encoder.encode(chunk.full[name][rows], z, tau, t, chi, r, self.scales)
-            encoded += [(*self.outlets[name][topic], rows_data)
+            encoded += [(self.outlets[name][topic], rows_data)
                         for (topic, _), rows_data in zip(TOPICS, data)]
         return np.rint(1e9 * t).astype(np.int64).tolist(), encoded
+
+    def heard(self) -> set[str]:
+        """The sample topics with a subscription matched now."""
+        return {o.topic for outlets in self.outlets.values() for o in outlets.values()
+                if o.listeners()}
 
     def prepare(self, block, rows: np.ndarray, chi: float, r: float) -> None:
         """Encode now the samples ``rows`` of ``block`` (steps marched ahead, handed out
@@ -123,22 +129,26 @@ class SamplePublisher:
     def publish_due(self, chunk, sampler, chi: float, r: float) -> None:
         """Publish the samples of ``chunk`` that ``sampler`` selects; the first chunk handed
         out of a block of steps marched ahead (more steps than it) has the block's samples
-        encoded at once."""
-        block = chunk.block
+        encoded at once. Nothing is encoded while no topic is heard and nothing logged."""
+        heard, block = self.heard(), chunk.block
         if (block is not None and block is not self._ready[0]
+                and (heard or self.log is not None)
                 and chunk.first + len(chunk) < block.first + len(block)):
             start = chunk.first - block.first
             rows = copy.copy(sampler).select(chunk.segment_start, chunk.step_seconds,
                                              chunk.first, len(block) - start)
             self.prepare(block, rows + start, chi, r)
         self.publish(chunk, sampler.select(chunk.segment_start, chunk.step_seconds,
-                                           chunk.first, len(chunk)), chi, r)
+                                           chunk.first, len(chunk)), chi, r, heard)
 
-    def publish(self, chunk, rows: np.ndarray, chi: float, r: float) -> None:
-        """Publish (and log) the samples ``rows`` of ``chunk``, in time order, each sample
-        model by model and topic by topic (the order of :data:`TOPICS`); those
-        :meth:`prepare` encoded as they were encoded."""
-        if not len(rows):
+    def publish(self, chunk, rows: np.ndarray, chi: float, r: float,
+                heard: set[str] | None = None) -> None:
+        """Publish the samples ``rows`` of ``chunk`` on the topics ``heard`` (default
+        :meth:`heard`) and log them, in time order, each sample model by model and topic
+        by topic (the order of :data:`TOPICS`); those :meth:`prepare` encoded as they were
+        encoded."""
+        heard = self.heard() if heard is None else heard
+        if not len(rows) or not (heard or self.log is not None):
             return
         block, (ns, encoded), index = self._ready
         which = None
@@ -147,8 +157,11 @@ class SamplePublisher:
         if which is None or None in which:
             (ns, encoded), which = self._encode(chunk, rows, chi, r), range(len(rows))
         log = self.log
+        sends = [(send.publish if send.topic in heard else None, send.topic, data)
+                 for send, data in encoded]
         for i in which:
-            for publish, topic, data in encoded:
-                publish(data[i])
+            for publish, topic, data in sends:
+                if publish is not None:
+                    publish(data[i])
                 if log is not None:
                     log.write_serialized(topic, data[i], ns[i])
