@@ -224,3 +224,29 @@ def test_the_live_march_offers_its_steps_on_the_integer_grid(ops):
         assert now.sim_time[0] == live.sim_time == line.now and now.first == line.j
         np.testing.assert_array_equal(now.reduced["nfom"][0], live.states["nfom"])
     line.check()
+
+
+@settings(max_examples=200, deadline=None)
+@given(calls=st.lists(st.tuples(st.integers(1, 1000), st.sampled_from(
+    [1e-4, 0.0017857142857142857, 0.01, 0.05]), st.booleans()), min_size=1, max_size=12),
+       rate=st.sampled_from([0.7, 50.0, 333.0, 2000.0, 30000.0]),
+       anchor=st.floats(-1.0, 1.0))
+def test_many_instants_at_once_select_what_the_loop_selects(calls, rate, anchor):
+    """From MANY instants on select works in arrays; it selects the steps, and leaves the
+    sampler in the state, that the loop over the instants does (the loop alone: MANY
+    out of reach), with several instants per step, new segments and new rates."""
+    import harvester_sim.live.sampling as sampling
+    runs = []
+    for many in (sampling.MANY, math.inf):
+        sampler, start, j, out = Sampler(rate, anchor), 0.0, 0, []
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(sampling, "MANY", many)
+            for count, step, restart in calls:
+                if restart:
+                    start, j = start + step * j, 0
+                    sampler.restart(rate * 1.5, start)
+                out.append((sampler.select(start, step, j + 1, count).tolist(),
+                            sampler.taken, sampler.last))
+                j += count
+        runs.append(out)
+    assert runs[0] == runs[1]

@@ -30,6 +30,8 @@ import numpy as np
 
 TOLERANCE = 1e-6
 """In steps: a step this close before an instant is at it."""
+MANY = 16
+"""Instants from which :meth:`Sampler.select` works in arrays (a loop costs fewer below)."""
 
 
 class Sampler:
@@ -68,12 +70,15 @@ class Sampler:
 
         K is evaluated near each sample only (its step estimated from the instant, then
         moved to the first step whose K exceeds it), so a piece costs its samples, not its
-        steps.
+        steps; from MANY instants on, all at once in arrays (the same operations, so the
+        same positions).
         """
         if count <= 0:
             return np.zeros(0, dtype=np.int64)
         last = first + count - 1
         end = self.covered(start, step, last)
+        if end - self.taken >= MANY:
+            return self._select_many(start, step, first, last, end)
         positions, instant = [], self.taken
         while instant < end:         # the first step j >= first with K(j) > instant
             guess = math.ceil(((instant / self.rate) - (start - self.anchor)) / step - TOLERANCE)
@@ -90,3 +95,26 @@ class Sampler:
             instant = count_j
         self.taken = max(self.taken, end)
         return np.array(positions, dtype=np.int64)
+
+    def _select_many(self, start: float, step: float, first: int, last: int,
+                     end: int) -> np.ndarray:
+        """:meth:`select` for the instants ``taken .. end - 1`` together: each instant's
+        step is the first j >= first with K(j) > k; a step is published once, and not at
+        all when it is no later than the last sample."""
+        def covered(j):
+            return np.floor((start - self.anchor + (j + TOLERANCE) * step) * self.rate) + 1
+
+        k = np.arange(self.taken, end)
+        j = np.clip(np.ceil(((k / self.rate) - (start - self.anchor)) / step - TOLERANCE),
+                    first, last).astype(np.int64)
+        # the estimate is the step, but for rounding: moved as the loop moves it
+        while (down := (j > first) & (covered(j - 1) > k)).any():
+            j[down] -= 1
+        while (up := covered(j) <= k).any():
+            j[up] += 1
+        t = start + step * j          # instants that share a step: its time once
+        keep = t > np.maximum(self.last, np.concatenate(([self.last], t[:-1])))
+        if keep.any():
+            self.last = float(t[keep][-1])
+        self.taken = max(self.taken, end)
+        return j[keep] - first
