@@ -160,7 +160,7 @@ def test_samples_go_out_where_a_subscription_listens_and_all_are_logged(pieces, 
         samples, log, encodings = SamplePublisher(node, march.systems, None), _Log(), []
         encode = samples._encode
         samples._encode = lambda *args: encodings.append(1) or encode(*args)
-        samples.log = log if logged else None
+        samples.log, samples.heard_period = (log if logged else None), 0.0
         per_piece = []
         for n, heard in pieces:
             heard = set(_TOPICS) if everyone else heard
@@ -178,3 +178,25 @@ def test_samples_go_out_where_a_subscription_listens_and_all_are_logged(pieces, 
     assert logged_ == every_logged and (len(logged_) > 0) == logged
     if not logged and not any(heard for _, heard in pieces):
         assert encoded == 0
+
+
+def test_subscriptions_are_asked_for_once_a_heard_period():
+    """rcl is asked which topics are heard once per ``heard_period`` of wall time, not once
+    a piece (with a period of 0, at every piece); what goes out is the same."""
+    from harvester_sim.live.march import LiveMarch
+    from harvester_sim.live.parameters import defaults
+    from harvester_sim.live.sampling import Sampler
+    from harvester_sim.ros.samples import SamplePublisher
+    sent = []
+    for period, asked in ((3600.0, 4), (0.0, 4 * 5)):
+        march, node, sampler = LiveMarch(defaults()), _Node(), Sampler(50.0, 0.0)
+        samples, questions = SamplePublisher(node, march.systems, None), []
+        samples.heard_period = period
+        samples.outlets["nfom"] = {
+            topic: send._replace(listeners=lambda: questions.append(1) or 1)
+            for topic, send in samples.outlets["nfom"].items()}
+        for _ in range(5):
+            samples.publish_due(march.advance(56), sampler, 0.2, 1.0)
+        assert len(questions) == asked
+        sent.append(node.sent)
+    assert sent[0] == sent[1] and len(sent[0]) > 0

@@ -5,11 +5,12 @@ The messages are those of :mod:`.messages` (the same content, byte for byte), bu
 all the samples of a march piece at once by :class:`~harvester_sim.logs.cdr.Batch`: a
 sample costs four publications of ready CDR bytes and four log appends, not four message
 conversions and serialisations. A sample goes out on the topics with a subscription
-matched at its piece's publication (asked once a piece); the log has every sample.
+matched (asked every HEARD_PERIOD wall seconds); the log has every sample.
 """
 from __future__ import annotations
 
 import copy
+import time
 
 import numpy as np
 
@@ -19,6 +20,10 @@ from ..model.wing import SampleScales
 from . import messages
 from .outlet import outlet
 
+HEARD_PERIOD = 0.1
+"""Wall seconds between two questions to rcl of which sample topics have a subscription:
+at real time on one tick in five (asked cold, the four cost about what publishing to
+three topics nobody hears does)."""
 TOPICS = (("voltage", messages.Float64), ("power", messages.Float64),
           ("joint_states", messages.JointState), ("state", messages.JointState))
 """The sample topics of a model, in the order a sample publishes them."""
@@ -78,6 +83,7 @@ class SamplePublisher:
     ``pubs`` and ``outlets`` (:mod:`.outlet`) are model -> topic -> publisher and its
     outlet. ``scales`` (None: the paper's units) are the SI factors of the current case
     (harvester_sim.live.units.scales), set by the node when a case is applied.
+    ``heard_period``: wall seconds between two questions of :meth:`heard` to rcl.
     """
 
     def __init__(self, node, systems: dict, qos):
@@ -92,6 +98,8 @@ class SamplePublisher:
         self.log = None                                      # the model reuses its layout
         self.scales = None
         self._ready = (None, ([], []), {})   # (block, its samples encoded, {step: index})
+        self.heard_period = HEARD_PERIOD
+        self._heard, self._heard_at = set(), -float("inf")
         self.rebuild(systems)
 
     def rebuild(self, systems: dict) -> None:
@@ -115,9 +123,14 @@ class SamplePublisher:
         return np.rint(1e9 * t).astype(np.int64).tolist(), encoded
 
     def heard(self) -> set[str]:
-        """The sample topics with a subscription matched now."""
-        return {o.topic for outlets in self.outlets.values() for o in outlets.values()
-                if o.listeners()}
+        """The sample topics with a subscription matched, as rcl last said (at most
+        ``heard_period`` wall seconds ago)."""
+        now = time.monotonic()
+        if now >= self._heard_at + self.heard_period:
+            self._heard = {o.topic for outlets in self.outlets.values()
+                           for o in outlets.values() if o.listeners()}
+            self._heard_at = now
+        return self._heard
 
     def prepare(self, block, rows: np.ndarray, chi: float, r: float) -> None:
         """Encode now the samples ``rows`` of ``block`` (steps marched ahead, handed out
