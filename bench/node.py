@@ -115,7 +115,7 @@ FLOOR = textwrap.dedent("""
     from harvester_sim.ros.markers import SectionMarkers
     from harvester_sim.ros.node import CLOCK_PERIOD
     from harvester_sim.ros.outlet import outlet
-    from harvester_sim.ros.samples import TOPICS, SampleEncoder
+    from harvester_sim.ros.samples import HEARD_PERIOD, TOPICS, SampleEncoder
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("bench_floor")
     qos = QoSProfile(depth=100)
@@ -143,17 +143,20 @@ FLOOR = textwrap.dedent("""
     clock = serialize(messages.clock(1.0))
     tick, next_frame, next_clock = [0], [0.0], [0.0]
     outlets = {pub: outlet(pub) for pub in [*pubs, *others.values()]}
-    def send(pub, data, ns, heard=True):   # as sim: the publisher's handle, the topic
-        publish, topic, _ = outlets[pub]     # name read once, samples where heard
-        if heard:
+    def send(pub, data, ns, on=True):   # as sim: the publisher's handle, the topic name
+        publish, topic, _ = outlets[pub]  # read once, samples where a subscription listens
+        if on:
             publish(data)
         log.write_serialized(topic, data, ns)
+    heard = [0.0, []]    # when last asked, and the answer
     def on_tick():   # what a sample tick of sim sends at the defaults
         i = tick[0] = tick[0] + 1
         ns = 20_000_000 * i
-        for pub, data in zip(pubs, samples):
-            send(pub, data[i % 500], ns, outlets[pub].listeners())
         now = time.monotonic()
+        if now >= heard[0] + HEARD_PERIOD:
+            heard[:] = now, [outlets[pub].listeners() for pub in pubs]
+        for pub, data, on in zip(pubs, samples, heard[1]):
+            send(pub, data[i % 500], ns, on)
         if now >= next_clock[0]:
             next_clock[0] = next_on_grid(next_clock[0], now, CLOCK_PERIOD)
             send(others["clock"], clock, ns)
@@ -189,7 +192,7 @@ CEILING = textwrap.dedent("""
     from rclpy.qos import QoSProfile
     from harvester_sim.logs.writer import McapLogger, type_name
     from harvester_sim.ros.outlet import outlet
-    from harvester_sim.ros.samples import TOPICS, SampleEncoder
+    from harvester_sim.ros.samples import HEARD_PERIOD, TOPICS, SampleEncoder
     from harvester_sim.live.march import LiveMarch
     from harvester_sim.live.parameters import defaults
     seconds, batch, logged = float(sys.argv[1]), 100, sys.argv[2] == "log"
@@ -209,13 +212,15 @@ CEILING = textwrap.dedent("""
         states = live.advance(STEPS * ORBIT).full["nfom"][STEPS - 1::STEPS]
         encoder = SampleEncoder()
         samples, start, cpu, t = 0, time.perf_counter(), time.process_time(), 0.0
+        asked = -float("inf")
         while time.perf_counter() - start < seconds:
             row = samples % ORBIT
             full = states[row:row + batch]
             times = t + 0.02 * np.arange(batch)
             t += 0.02 * batch
             encoded = encoder.encode(full, None, 7.0 * 10.0 * times, times, 0.2, 1.0)
-            heard = [listeners() for _, _, listeners in pubs]    # as sim, once a piece
+            if time.perf_counter() >= asked + HEARD_PERIOD:     # as sim
+                heard, asked = [listeners() for _, _, listeners in pubs], time.perf_counter()
             for i, ns in enumerate(np.rint(1e9 * times).astype(np.int64).tolist()):
                 for (publish, topic, _), data, on in zip(pubs, encoded, heard):
                     if on:
