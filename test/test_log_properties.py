@@ -137,3 +137,36 @@ def test_a_file_cut_anywhere_reads_a_prefix_and_says_where(whole, tmp_path_facto
     assert log.complete == (cut == len(whole))
     if cut < len(whole):
         assert f"of {cut} " in log.truncated
+
+
+@settings(max_examples=60, deadline=None)
+@given(writes=st.lists(st.tuples(st.sampled_from(["/voltage", "/power"]),
+                                 st.integers(0, 10**12), st.booleans()), min_size=1,
+                       max_size=60))
+def test_counts_and_span_of_messages_in_any_time_order(writes, tmp_path_factory):
+    """The bag metadata's counts, starting time and duration are those of the messages
+    written, whatever the order of their log times (a reset goes back in time), flushed
+    at any points; every message reads back with its time and per-channel sequence."""
+    path = tmp_path_factory.mktemp("log") / "run.mcap"
+    log = McapLogger(path, {}, flush_interval=3600.0)
+    for topic in ("/voltage", "/power"):
+        log.add_channel(topic, "std_msgs/msg/Float64")
+    for topic, t, flush in writes:
+        log.write_serialized(topic, bytes(12), t)
+        if flush:
+            log.flush()
+    log.close()
+    times = [t for _, t, _ in writes]
+    meta = log.metadata()
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == min(times)
+    assert meta["duration"]["nanoseconds"] == max(times) - min(times)
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in meta["topics_with_message_count"]}
+    assert counts == {topic: sum(w[0] == topic for w in writes)
+                      for topic in ("/voltage", "/power")}
+    got = read_log(path)
+    names = {cid: ch.topic for cid, ch in got.channels.items()}
+    assert [(names[cid], t) for cid, t, _, _ in got.messages] == [(w[0], w[1]) for w in writes]
+    for topic in ("/voltage", "/power"):
+        assert [seq for cid, _, seq, _ in got.messages if names[cid] == topic] == list(
+            range(sum(w[0] == topic for w in writes)))

@@ -230,9 +230,12 @@ class McapLogger:
         try:
             return fn(*args, **kwargs)
         except OSError as exc:
-            self.error = f"logging stopped, cannot write {self.path}: {exc.strerror or exc}"
-            self._queue.clear()
+            self._stop_logging(exc)
             return None
+
+    def _stop_logging(self, exc: OSError) -> None:
+        self.error = f"logging stopped, cannot write {self.path}: {exc.strerror or exc}"
+        self._queue.clear()
 
     def metadata(self) -> dict:
         """rosbag2's BagMetadata of what has been written so far."""
@@ -254,16 +257,24 @@ class McapLogger:
         os.replace(partial, target)
 
     def _drain(self) -> None:
-        while self._queue and self.error is None:
-            channel, t, data = self._queue.popleft()
-            seq = self._sequence.get(channel, 0)
-            self._sequence[channel] = seq + 1
-            if self._span is None:
-                self._span = [t, t]
-            else:
-                self._span[0], self._span[1] = min(self._span[0], t), max(self._span[1], t)
-            self._guard(self._writer.add_message, channel, log_time=t, data=data,
-                        publish_time=t, sequence=seq)
+        # the writer thread's loop, a few hundred thousand messages a second flat out:
+        # its names are local, one guard covers it
+        queue, sequence, add = self._queue, self._sequence, self._writer.add_message
+        if self.error is not None or not queue:
+            return
+        span = self._span = self._span or [queue[0][1]] * 2
+        try:
+            while queue:
+                channel, t, data = queue.popleft()
+                seq = sequence.get(channel, 0)
+                sequence[channel] = seq + 1
+                if t < span[0]:
+                    span[0] = t
+                elif t > span[1]:
+                    span[1] = t
+                add(channel, t, data, t, seq)
+        except OSError as exc:
+            self._stop_logging(exc)
 
     def _run(self) -> None:
         # twice per interval: data are on disk at most flush_interval after write()
