@@ -61,9 +61,10 @@ def next_on_grid(due: float, now: float, period: float) -> float:
 
 
 class PieceCost:
-    """What a step of the march costs (CPU seconds, publishing included), learnt from the
-    pieces marched: the ratio of the costs to the steps, each sum decaying by DECAY per
-    piece, so that the last few dozen pieces count.
+    """What a step of the march costs (seconds, publishing included: of the thread's CPU
+    at real time, of the wall clock as fast as possible), learnt from the pieces marched:
+    the ratio of the costs to the steps, each sum decaying by DECAY per piece, so that the
+    last few dozen pieces count.
 
     The ratio of sums, not a mean of per-piece rates: a piece that publishes no sample is
     cheap, the next one dear, and the mean of their rates overstates what a long piece
@@ -84,7 +85,7 @@ class PieceCost:
 
     @property
     def per_step(self) -> float:
-        """Wall seconds per step, as learnt so far."""
+        """Seconds per step, as learnt so far."""
         return self._seconds / self._steps
 
     def update(self, steps: int, seconds: float) -> None:

@@ -492,7 +492,7 @@ class HarvesterNode(Node):
         self._apply_pending()
         self._expire_commands(now)
         if (now - self._last_lco >= LCO_PERIOD
-                or abs(self.march.tau - self._last_lco_tau) >= LCO_TAU):
+                or abs(self.march.tau - self._last_lco_tau) >= LCO_TAU):  # reset: tau back
             self._last_lco, self._last_lco_tau = now, self.march.tau
             self._publish_lco()
         if now - self._last_diag >= DIAGNOSTICS_PERIOD:
@@ -524,19 +524,24 @@ class HarvesterNode(Node):
         # smaller pieces let the wall clock be checked a few times per tick
         piece = self.cost.steps_within(PIECE if self.pacer.unpaced else TICK_BUDGET)
         ahead = 0 if self.pacer.unpaced else min(round(LOOKAHEAD * self.rtf / step), piece)
+        # a piece's cost: paced, the thread's CPU (a preempted piece is no dearer);
+        # unpaced, wall time, which the log's writer thread takes its GIL share of
+        clock = time.monotonic if self.pacer.unpaced else time.thread_time
         marched = 0
         while owed > 0 and not self.march.fault:
             n = int(min(owed, piece))
-            start = time.thread_time()
+            start = clock()
             chunk = self.march.advance(n, ahead=ahead)
             self._publish_records()
             self._publish_samples(chunk)
-            self.cost.update(n, time.thread_time() - start)
+            self.cost.update(n, clock() - start)
             owed -= n
             marched += len(chunk)
             wall = time.monotonic() - now
             if wall >= (TICK_BUDGET if self.pacer.unpaced else TICK_WALL_LIMIT):
                 break
+            if abs(self.march.tau - self._last_lco_tau) >= LCO_TAU:
+                break        # the next tick reports: LCO_TAU apart, give or take a piece
         if marched:
             if now >= self._next_clock:
                 self._next_clock = next_on_grid(self._next_clock, now, CLOCK_PERIOD)
