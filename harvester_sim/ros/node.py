@@ -491,8 +491,7 @@ class HarvesterNode(Node):
         now = time.monotonic()
         self._apply_pending()
         self._expire_commands(now)
-        if (now - self._last_lco >= LCO_PERIOD
-                or abs(self.march.tau - self._last_lco_tau) >= LCO_TAU):  # reset: tau back
+        if now - self._last_lco >= LCO_PERIOD or self._lco_tau_due():
             self._last_lco, self._last_lco_tau = now, self.march.tau
             self._publish_lco()
         if now - self._last_diag >= DIAGNOSTICS_PERIOD:
@@ -540,7 +539,7 @@ class HarvesterNode(Node):
             wall = time.monotonic() - now
             if wall >= (TICK_BUDGET if self.pacer.unpaced else TICK_WALL_LIMIT):
                 break
-            if abs(self.march.tau - self._last_lco_tau) >= LCO_TAU:
+            if self._lco_tau_due():
                 break        # the next tick reports: LCO_TAU apart, give or take a piece
         if marched:
             if now >= self._next_clock:
@@ -560,6 +559,10 @@ class HarvesterNode(Node):
         """Publish the first step at or after each sample instant (``Sampler``), once."""
         self.samples.publish_due(chunk, self.sampler, self.march.config["chi"],
                                  self.march.config["r"])
+
+    def _lco_tau_due(self) -> bool:
+        """LCO_TAU marched since the last lco report (either way: a reset takes tau back)."""
+        return abs(self.march.tau - self._last_lco_tau) >= LCO_TAU
 
     def _publish_lco(self) -> None:
         t = self.march.sim_time
