@@ -145,7 +145,21 @@ class Probe:
         from rclpy.parameter_client import AsyncParameterClient
         client = AsyncParameterClient(self.node, target)
         assert client.wait_for_services(10.0), "parameter services of the node not found"
+        self.round_trip(client.list_parameters)
         return client
+
+    def round_trip(self, ask, timeout: float = 10.0, patience: float = 1.0):
+        """The response to ``ask()`` (a call of an idempotent request), asked again every
+        ``patience`` seconds until one comes: a service found may not have matched the
+        client's response reader yet, and the response it sends before that is lost."""
+        deadline = time.monotonic() + timeout
+        while True:
+            future = ask()
+            try:
+                return self.wait_future(future, min(patience, deadline - time.monotonic()))
+            except AssertionError:
+                if time.monotonic() >= deadline:
+                    raise
 
     def set(self, client, **values) -> list:
         """Set parameters (one request); the SetParametersResult of each."""

@@ -39,9 +39,11 @@ class Timeline:
         return self.start + self.step * self.j
 
     def offer(self, start, step, first, count):
-        chosen = self.sampler.select(start, step, first, count)
+        raw = self.sampler.select(start, step, first, count)
+        assert all(type(c) is int for c in raw)
+        chosen = np.array(raw, dtype=int)
         self.reach_tol = TOLERANCE * step
-        assert chosen.dtype.kind == "i" and np.all((chosen >= 0) & (chosen < count))
+        assert np.all((chosen >= 0) & (chosen < count))
         assert np.all(np.diff(chosen) > 0)
         self.samples.extend(start + step * (first + chosen))
 
@@ -151,11 +153,11 @@ def test_the_defaults_with_the_node_s_chunks_for_an_hour():
     rng = np.random.default_rng(12)
     step = step_of(DEFAULTS["dt"], DEFAULTS["u_star"], DEFAULTS["omega_alpha"])
     sampler = Sampler(DEFAULTS["rate"], 0.0)
-    got = [0] if sampler.select(0.0, step, 0, 1).size else []
+    got = [0] if sampler.select(0.0, step, 0, 1) else []
     j = 0
     while j < 3600 * 1400:
         n = int(rng.integers(10, 21))
-        chosen = sampler.select(0.0, step, j + 1, n)
+        chosen = np.array(sampler.select(0.0, step, j + 1, n), dtype=int)
         assert np.all((chosen >= 0) & (chosen < n))
         got.extend(j + 1 + chosen)
         j += n
@@ -172,7 +174,8 @@ def test_the_defaults_in_the_live_march_for_five_minutes():
     times = list(now.sim_time[sampler.select(now.segment_start, now.step_seconds, now.first, 1)])
     while live.sim_time < 300.0:
         chunk = live.advance(int(rng.integers(10, 21)))
-        chosen = sampler.select(chunk.segment_start, chunk.step_seconds, chunk.first, len(chunk))
+        chosen = np.array(sampler.select(chunk.segment_start, chunk.step_seconds, chunk.first,
+                                         len(chunk)), dtype=int)
         assert np.all((chosen >= 0) & (chosen < len(chunk)))
         times.extend(chunk.sim_time[chosen])
     j = np.rint(np.array(times) / live.step_seconds).astype(int)
@@ -183,8 +186,8 @@ def test_the_defaults_in_the_live_march_for_five_minutes():
 def test_a_rate_above_the_step_rate_publishes_every_step_once():
     step = step_of(0.5, 1.0, 0.01)                  # 50 s a step, 1000 instants a second
     sampler = Sampler(1000.0, 0.0)
-    assert sampler.select(0.0, step, 0, 1).tolist() == [0]
-    assert sampler.select(0.0, step, 1, 5).tolist() == [0, 1, 2, 3, 4]
+    assert sampler.select(0.0, step, 0, 1) == [0]
+    assert sampler.select(0.0, step, 1, 5) == [0, 1, 2, 3, 4]
     assert sampler.taken == 5 * 50 * 1000 + 1
 
 
@@ -245,7 +248,7 @@ def test_many_instants_at_once_select_what_the_loop_selects(calls, rate, anchor)
                 if restart:
                     start, j = start + step * j, 0
                     sampler.restart(rate * 1.5, start)
-                out.append((sampler.select(start, step, j + 1, count).tolist(),
+                out.append((sampler.select(start, step, j + 1, count),
                             sampler.taken, sampler.last))
                 j += count
         runs.append(out)

@@ -51,7 +51,7 @@ class History:
         self.after: int | None = None    # remembered states from the newest crossing on
         # the staged block: its rows remembered, the buffer row of the first, and per
         # staged state the cycles and the states after the newest crossing once remembered
-        self._staged: tuple = (range(0), 0, np.zeros(0), np.zeros(0))
+        self._staged: tuple = (range(0), 0, [], [])
 
     def __len__(self) -> int:
         return self.end - self.start
@@ -81,7 +81,8 @@ class History:
         self._tau[at] = tau[first::stride]
         for name in self.models:
             self._full[name][at] = full[name][first::stride]
-        self._staged = (rows, at.start, *self._count(at, reference))
+        cycles, after = self._count(at, reference)
+        self._staged = (rows, at.start, cycles.tolist(), after.tolist())   # ints: per tick
 
     def commit(self, handed: int) -> None:
         """The first ``handed`` rows of the staged block are handed out: the states staged
@@ -90,7 +91,7 @@ class History:
         k = 0 if handed <= rows.start else min(len(rows), -(-(handed - rows.start) // rows.step))
         if k > self.end - start:
             self.end = start + k
-            self.cycles, self.after = int(cycles[k - 1]), int(after[k - 1])
+            self.cycles, self.after = cycles[k - 1], after[k - 1]
             if self.after < 0:
                 self.after = None
 

@@ -119,30 +119,67 @@ class Record:
     reset: bool = False
 
 
-@dataclass
 class Chunk:
-    """The steps marched by one ``advance``: times (n,) and, per model, states."""
+    """The steps marched by one ``advance``: times (n,) and, per model, states.
 
-    tau: np.ndarray
-    sim_time: np.ndarray
-    full: dict[str, np.ndarray]      # (n, 15) reconstructed full states
-    reduced: dict[str, np.ndarray]   # (n, q) the system's own coordinates
-    segment_start: float = 0.0       # sim_time[i] = segment_start + step_seconds * (first + i)
-    step_seconds: float = 0.0
-    first: int = 0                   # segment step number of the first step
-    block: Chunk | None = None       # the steps marched together that these were handed out of
+    Step i lies at ``sim_time[i] = segment_start + step_seconds * (first + i)`` (``first``:
+    the segment step number of the first step); ``block`` is the chunk of the steps
+    marched together that these were handed out of.
+    """
+
+    __slots__ = ("_arrays", "_parent", "_start", "_n", "segment_start", "step_seconds",
+                 "first", "block")
+
+    def __init__(self, tau: np.ndarray, sim_time: np.ndarray, full: dict, reduced: dict,
+                 segment_start: float = 0.0, step_seconds: float = 0.0, first: int = 0,
+                 block: Chunk | None = None):
+        self._arrays = (tau, sim_time, full, reduced)
+        self._parent, self._start, self._n = None, 0, tau.size
+        self.segment_start, self.step_seconds, self.first = segment_start, step_seconds, first
+        self.block = block
+
+    @property
+    def tau(self) -> np.ndarray:
+        """tau of each step (n,)."""
+        return self._views()[0]
+
+    @property
+    def sim_time(self) -> np.ndarray:
+        """Simulated seconds of each step (n,)."""
+        return self._views()[1]
+
+    @property
+    def full(self) -> dict[str, np.ndarray]:
+        """Model -> (n, 15) reconstructed full states."""
+        return self._views()[2]
+
+    @property
+    def reduced(self) -> dict[str, np.ndarray]:
+        """Model -> (n, q) the system's own coordinates."""
+        return self._views()[3]
 
     def __len__(self) -> int:
-        return self.tau.size
+        return self._n
 
     def rows(self, start: int, stop: int) -> "Chunk":
-        """Steps ``start`` to ``stop`` (rows of this chunk) as a chunk of their own."""
-        part = slice(start, stop)
-        return Chunk(tau=self.tau[part], sim_time=self.sim_time[part],
-                     full={n: x[part] for n, x in self.full.items()},
-                     reduced={n: z[part] for n, z in self.reduced.items()},
-                     segment_start=self.segment_start, step_seconds=self.step_seconds,
-                     first=self.first + start)
+        """Steps ``start`` to ``stop`` (rows of this chunk) as a chunk of their own. Its
+        arrays are views sliced when first read: a tick hands steps out and, their samples
+        encoded with the block's, seldom reads them."""
+        start, stop, _ = slice(start, stop).indices(self._n)
+        chunk = Chunk.__new__(Chunk)
+        chunk._arrays, chunk._parent = None, self
+        chunk._start, chunk._n = start, max(0, stop - start)
+        chunk.segment_start, chunk.step_seconds = self.segment_start, self.step_seconds
+        chunk.first, chunk.block = self.first + start, None
+        return chunk
+
+    def _views(self) -> tuple:
+        if self._arrays is None:
+            tau, sim_time, full, reduced = self._parent._views()
+            part = slice(self._start, self._start + self._n)
+            self._arrays = (tau[part], sim_time[part], {n: x[part] for n, x in full.items()},
+                            {n: z[part] for n, z in reduced.items()})
+        return self._arrays
 
 
 @dataclass
@@ -157,6 +194,7 @@ class _Ahead:
     recorded: tuple | None        # LiveMarch._recorded as of the steps handed out
     turbulence: dict | None       # the turbulence generator's state before the block
     records: list = field(default_factory=list)    # the block's, not yet handed out
+    tau: list = field(default_factory=list)        # chunk.tau as floats, for the hand-out
     handed: int = 0               # rows handed out
 
     @property
@@ -202,9 +240,14 @@ class LiveMarch:
 
     # -- state -----------------------------------------------------------------
     @property
-    def step_seconds(self) -> float:
-        """Simulated seconds per step: dtau / (U* omega_alpha)."""
-        return _step_seconds(self.config)
+    def config(self) -> dict:
+        """The march's keys of the node's parameters, as last applied."""
+        return self._config
+
+    @config.setter
+    def config(self, config: dict) -> None:
+        self._config = config
+        self.step_seconds = _step_seconds(config)     # dtau / (U* omega_alpha), per step
 
     @property
     def sim_time(self) -> float:
@@ -401,7 +444,8 @@ class LiveMarch:
             self._turbulence = DrydenGenerator.from_state(turbulence)
             self._turbulence.sample(valid)
         self._stage_history(chunk)
-        block = _Ahead(chunk, fault, traces, guards, self._recorded, turbulence)
+        block = _Ahead(chunk, fault, traces, guards, self._recorded, turbulence,
+                       tau=chunk.tau.tolist())
         if substeps is None:       # the block's records wait until their steps are handed out
             kept, self.records = self.records, block.records
             self._record_runs(traces, valid)
@@ -418,10 +462,11 @@ class LiveMarch:
         chunk.block = block.chunk
         valid = len(chunk)
         if valid:
-            for name in self.systems:
-                self.states[name] = chunk.reduced[name][valid - 1].copy()
+            last = block.handed - 1
+            for name, z in block.chunk.reduced.items():
+                self.states[name] = z[last].copy()
             self._history.commit(block.handed)
-            self.tau = float(chunk.tau[-1])
+            self.tau = block.tau[last]
             self.segment_steps += valid
             self.steps += valid
             self._undisturbed += valid

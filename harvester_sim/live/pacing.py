@@ -13,7 +13,8 @@ import math
 
 
 class Pacer:
-    """Owed steps for a march at ``rate`` simulated seconds per wall second (0 = unpaced)."""
+    """Owed steps for a march at ``rate`` simulated seconds per wall second (0: ``unpaced``,
+    as fast as possible)."""
 
     def __init__(self, rate: float, wall_now: float, sim_now: float):
         self.rebase(wall_now, sim_now, rate)
@@ -22,13 +23,9 @@ class Pacer:
         """Restart the mapping at (wall_now, sim_now), optionally with a new rate."""
         if rate is not None:
             self.rate = float(rate)
+            self.unpaced = self.rate == 0.0
         self.wall_anchor = float(wall_now)
         self.sim_anchor = float(sim_now)
-
-    @property
-    def unpaced(self) -> bool:
-        """True when the march runs as fast as possible (real_time_factor 0)."""
-        return self.rate == 0.0
 
     def target(self, wall_now: float) -> float:
         """Simulated time owed at ``wall_now`` (inf when unpaced)."""

@@ -64,9 +64,9 @@ class Sampler:
         at ``start`` with step length ``step``."""
         return math.floor((start - self.anchor + (j + TOLERANCE) * step) * self.rate) + 1
 
-    def select(self, start: float, step: float, first: int, count: int) -> np.ndarray:
-        """Positions (0 .. count-1) of the samples among steps ``first .. first+count-1``
-        of the segment (step j at ``start + step * j``).
+    def select(self, start: float, step: float, first: int, count: int) -> list[int]:
+        """Positions (0 .. count-1, in order) of the samples among steps
+        ``first .. first+count-1`` of the segment (step j at ``start + step * j``).
 
         K is evaluated near each sample only (its step estimated from the instant, then
         moved to the first step whose K exceeds it), so a piece costs its samples, not its
@@ -74,7 +74,7 @@ class Sampler:
         same positions).
         """
         if count <= 0:
-            return np.zeros(0, dtype=np.int64)
+            return []
         last = first + count - 1
         end = self.covered(start, step, last)
         if end - self.taken >= MANY:
@@ -94,10 +94,10 @@ class Sampler:
                 self.last = start + step * j
             instant = count_j
         self.taken = max(self.taken, end)
-        return np.array(positions, dtype=np.int64)
+        return positions
 
     def _select_many(self, start: float, step: float, first: int, last: int,
-                     end: int) -> np.ndarray:
+                     end: int) -> list[int]:
         """:meth:`select` for the instants ``taken .. end - 1`` together: each instant's
         step is the first j >= first with K(j) > k; a step is published once, and not at
         all when it is no later than the last sample."""
@@ -117,4 +117,4 @@ class Sampler:
         if keep.any():
             self.last = float(t[keep][-1])
         self.taken = max(self.taken, end)
-        return j[keep] - first
+        return (j[keep] - first).tolist()

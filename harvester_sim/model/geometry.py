@@ -241,6 +241,14 @@ def _coil(centre: np.ndarray, fixed_angle: float, moving_angle: float, n: int = 
     return centre + turned
 
 
+def _floats(x) -> list:
+    """The entries of state ``x`` as floats: one call for a float array (a frame's path
+    runs cold, where every numpy call costs tens of microseconds)."""
+    if isinstance(x, np.ndarray) and x.ndim == 1 and x.dtype.char == "d":
+        return x.tolist()
+    return np.asarray(x, dtype=float).ravel().tolist()
+
+
 def section_geometry(x, mounting: str = "plunge", *, section: Section | None = None,
                      offset=(0.0, 0.0)) -> SectionGeometry:
     """The section at state ``x`` with the transducer on ``mounting``.
@@ -253,17 +261,16 @@ def section_geometry(x, mounting: str = "plunge", *, section: Section | None = N
     section : the geometry (``a_h``, ``c``); the paper's section by default.
     offset : (X, Z) shift of the whole drawing, to set several sections side by side.
     """
-    x = np.asarray(x, dtype=float).ravel()
-    values = x[:V + 1].tolist()     # floats: the points of a frame are a handful of them
-    if x.size < 3 or not all(map(math.isfinite, (xi := values[XI], alpha := values[ALPHA],
-                                                  delta := values[DELTA]))):
-        raise ValueError(f"the state needs finite xi, alpha and delta, got {x[:3]!r}")
+    values = _floats(x)
+    if len(values) < 3 or not all(map(math.isfinite, (xi := values[XI], alpha := values[ALPHA],
+                                                       delta := values[DELTA]))):
+        raise ValueError(f"the state needs finite xi, alpha and delta, got {values[:3]!r}")
     if mounting not in MOUNTINGS + ("none",):
         raise ValueError(f"mounting must be one of {', '.join(MOUNTINGS + ('none',))}, "
                          f"got {mounting!r}")
     section = section or Section()
     a, c = section.a_h, section.c
-    v = values[V] if x.size > V else 0.0
+    v = values[V] if len(values) > V else 0.0
     ox, oz = (float(o) for o in offset)
     ea = (ox + a, oz - xi)
     main = Placement(ea, alpha)

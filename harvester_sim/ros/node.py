@@ -116,6 +116,7 @@ class HarvesterNode(Node):
         self._errors_logged: set = set()
         self.commands = {name: Command(name, self.values[INPUT_LIMITS[name]],
                                        self.values["command_timeout"]) for name in INPUT_NAMES}
+        self._commands_live = False     # a command is held that may time out
         self._create_interfaces(tick_timer)
         self.log = self._open_log(self.values["log_path"])
         self._publish_records()
@@ -289,6 +290,7 @@ class HarvesterNode(Node):
         came_back = command.timed_out
         refused, clamped = command.refused, command.clamped
         if command.receive(msg.data, time.monotonic()):
+            self._commands_live = True
             self._hold_commands()
         if refused == 0 and command.refused:         # the first of each kind, on the terminal
             self.get_logger().warn(f"{name}: refused a command that is not finite ({msg.data}); "
@@ -306,6 +308,8 @@ class HarvesterNode(Node):
     def _expire_commands(self, now: float) -> None:
         """Silent inputs return to 0 (WARN on /diagnostics at once)."""
         expired = [name for name, command in self.commands.items() if command.expire(now)]
+        self._commands_live = any(command.last is not None and not command.timed_out
+                                  for command in self.commands.values())
         if expired:
             self._hold_commands()
             for name in expired:
@@ -490,7 +494,8 @@ class HarvesterNode(Node):
             self._rebase()
         now = time.monotonic()
         self._apply_pending()
-        self._expire_commands(now)
+        if self._commands_live:
+            self._expire_commands(now)
         if now - self._last_lco >= LCO_PERIOD or self._lco_tau_due():
             self._last_lco, self._last_lco_tau = now, self.march.tau
             self._publish_lco()
@@ -516,16 +521,15 @@ class HarvesterNode(Node):
         TICK_WALL_LIMIT wall seconds (a tick after a stall catches up at once, however many
         pieces it needs). A paced tick that ends still owing steps is a missed deadline."""
         now = time.monotonic()
-        step = self.march.step_seconds
-        owed = math.inf if self.pacer.unpaced else self.pacer.owed_steps(
-            now, self.march.sim_time, step)
+        step, unpaced = self.march.step_seconds, self.pacer.unpaced
+        owed = math.inf if unpaced else self.pacer.owed_steps(now, self.march.sim_time, step)
         # paced, what a tick owes fits one piece unless the tick is far behind; unpaced,
         # smaller pieces let the wall clock be checked a few times per tick
-        piece = self.cost.steps_within(PIECE if self.pacer.unpaced else TICK_BUDGET)
-        ahead = 0 if self.pacer.unpaced else min(round(LOOKAHEAD * self.rtf / step), piece)
+        piece = self.cost.steps_within(PIECE if unpaced else TICK_BUDGET)
+        ahead = 0 if unpaced else min(round(LOOKAHEAD * self.rtf / step), piece)
         # a piece's cost: paced, the thread's CPU (a preempted piece is no dearer);
         # unpaced, wall time, which the log's writer thread takes its GIL share of
-        clock = time.monotonic if self.pacer.unpaced else time.thread_time
+        clock = time.monotonic if unpaced else time.thread_time
         marched = 0
         while owed > 0 and not self.march.fault:
             n = int(min(owed, piece))
@@ -537,7 +541,7 @@ class HarvesterNode(Node):
             owed -= n
             marched += len(chunk)
             wall = time.monotonic() - now
-            if wall >= (TICK_BUDGET if self.pacer.unpaced else TICK_WALL_LIMIT):
+            if wall >= (TICK_BUDGET if unpaced else TICK_WALL_LIMIT):
                 break
             if self._lco_tau_due():
                 break        # the next tick reports: LCO_TAU apart, give or take a piece
@@ -548,7 +552,7 @@ class HarvesterNode(Node):
                 self._clock_frame.pack(("clock", "sec"), "iI", *messages.stamp_fields(t))
                 self._publish(self.clock_pub, self._clock_frame.bytes(), t)
             self.report.marched(time.monotonic(), self.march.sim_time, self.march.steps)
-        if not self.pacer.unpaced and not self.march.fault:
+        if not unpaced and not self.march.fault:
             if owed > 0:
                 self.missed += 1
                 self.last_missed = now
@@ -661,19 +665,20 @@ def main(args: list[str] | None = None) -> int:
         # the log's writer thread holds the GIL for a few ms at a time; each DDS publish
         # releases it, and getting it back waits for the holder's switch interval
         sys.setswitchinterval(SWITCH_INTERVAL)
-        while not stop.is_set() and rclpy.ok():
+        # spin_once raises ExternalShutdownException once the context is shut down
+        while not stop.is_set():
             if node.flat_out:
                 # as fast as possible: serve what waits, then march on without waiting
                 # for the timer (a wake-up per tick costs a time slice on a loaded machine)
                 for _ in range(FLAT_OUT_EVENTS):
                     executor.spin_once(timeout_sec=0.0)
-                node.tick()
             else:
                 wait = node.next_tick - time.monotonic()
                 if wait > 0.0:
                     executor.spin_once(timeout_sec=wait)   # an event, or the tick's time
-                else:
-                    node.tick()
+                    if time.monotonic() < node.next_tick:
+                        continue                           # an event came first
+            node.tick()
     except STARTUP_ERRORS as exc:     # a bad configuration, the log path included
         print(f"sim: error: {one_line(exc)}", file=sys.stderr)
         return 2

@@ -98,6 +98,7 @@ class SamplePublisher:
         self.log = None                                      # the model reuses its layout
         self.scales = None
         self._ready = (None, ([], []), {})   # (block, its samples encoded, {step: index})
+        self._sends = (None, None, [])       # (heard, encoded, what publish sends of each)
         self.heard_period = HEARD_PERIOD
         self._heard, self._heard_at = set(), -float("inf")
         self.rebuild(systems)
@@ -110,7 +111,7 @@ class SamplePublisher:
                 self._made[q] = SampleEncoder(q)
             self.encoders[name] = self._made[q]
 
-    def _encode(self, chunk, rows: np.ndarray, chi: float, r: float) -> tuple[list, list]:
+    def _encode(self, chunk, rows: list[int], chi: float, r: float) -> tuple[list, list]:
         """(stamps in ns, [(outlet, [bytes of each row])] in the order of publication:
         model by model, topic by topic)."""
         tau, t = chunk.tau[rows], chunk.sim_time[rows]
@@ -127,15 +128,17 @@ class SamplePublisher:
         ``heard_period`` wall seconds ago)."""
         now = time.monotonic()
         if now >= self._heard_at + self.heard_period:
-            self._heard = {o.topic for outlets in self.outlets.values()
-                           for o in outlets.values() if o.listeners()}
+            heard = {o.topic for outlets in self.outlets.values()
+                     for o in outlets.values() if o.listeners()}
+            if heard != self._heard:         # the same set while nothing changes
+                self._heard = heard
             self._heard_at = now
         return self._heard
 
-    def prepare(self, block, rows: np.ndarray, chi: float, r: float) -> None:
+    def prepare(self, block, rows: list[int], chi: float, r: float) -> None:
         """Encode now the samples ``rows`` of ``block`` (steps marched ahead, handed out
         later as chunks whose ``block`` it is): one encoding for a block's samples."""
-        steps = (block.first + np.asarray(rows)).tolist()
+        steps = [block.first + row for row in rows]
         self._ready = (block, self._encode(block, rows, chi, r) if steps else ([], []),
                        {step: i for i, step in enumerate(steps)})
 
@@ -150,11 +153,11 @@ class SamplePublisher:
             start = chunk.first - block.first
             rows = copy.copy(sampler).select(chunk.segment_start, chunk.step_seconds,
                                              chunk.first, len(block) - start)
-            self.prepare(block, rows + start, chi, r)
+            self.prepare(block, [row + start for row in rows], chi, r)
         self.publish(chunk, sampler.select(chunk.segment_start, chunk.step_seconds,
                                            chunk.first, len(chunk)), chi, r, heard)
 
-    def publish(self, chunk, rows: np.ndarray, chi: float, r: float,
+    def publish(self, chunk, rows: list[int], chi: float, r: float,
                 heard: set[str] | None = None) -> None:
         """Publish the samples ``rows`` of ``chunk`` on the topics ``heard`` (default
         :meth:`heard`) and log them, in time order, each sample model by model and topic
@@ -166,14 +169,16 @@ class SamplePublisher:
         block, (ns, encoded), index = self._ready
         which = None
         if chunk.block is not None and chunk.block is block:
-            which = [index.get(chunk.first + row) for row in rows.tolist()]
+            which = [index.get(chunk.first + row) for row in rows]
         if which is None or None in which:
             (ns, encoded), which = self._encode(chunk, rows, chi, r), range(len(rows))
-        log = self.log
-        sends = [(send.publish if send.topic in heard else None, send.topic, data)
-                 for send, data in encoded]
+        log, sends = self.log, self._sends
+        if sends[0] is not heard or sends[1] is not encoded:
+            sends = self._sends = (heard, encoded, [
+                (send.publish if send.topic in heard else None, send.topic, data)
+                for send, data in encoded])
         for i in which:
-            for publish, topic, data in sends:
+            for publish, topic, data in sends[2]:
                 if publish is not None:
                     publish(data[i])
                 if log is not None:
