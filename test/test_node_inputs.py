@@ -113,6 +113,9 @@ def test_a_silent_command_returns_to_zero_after_the_timeout(start, probe):
     cleared = probe.spin_until(lambda: (s := inputs_status(diag)) and s[0].level == DiagnosticStatus.OK and s, 5,
                                "the WARN cleared")
     assert cleared[1]["flap_moment"] == "0.02" and cleared[1]["flap_moment_received"] == "2"
+    again = probe.spin_until(lambda: (s := inputs_status(diag)) and s[0].level == DiagnosticStatus.WARN and s, 5,
+                             "the second timeout WARN")      # a command after a timeout times out
+    assert again[1]["flap_moment"] == "0.0" and again[1]["flap_moment_timeouts"] == "2"
 
 
 def test_the_new_parameters_have_typed_ranged_descriptors():
