@@ -34,11 +34,15 @@ class Command:
         self.value, self.last, self.timed_out = value, now, False
         return True
 
+    @property
+    def held(self) -> bool:
+        """A valid command is held and has not timed out (it may still)."""
+        return self.last is not None and not self.timed_out
+
     def expire(self, now: float) -> bool:
         """Return the value to 0 if the input has been silent for longer than the timeout;
         True when it timed out just now."""
-        if (self.timeout > 0 and self.last is not None and not self.timed_out
-                and now - self.last > self.timeout):
+        if self.timeout > 0 and self.held and now - self.last > self.timeout:
             self.value, self.timed_out = 0.0, True
             self.timeouts += 1
             return True

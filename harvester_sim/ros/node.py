@@ -116,7 +116,7 @@ class HarvesterNode(Node):
         self._errors_logged: set = set()
         self.commands = {name: Command(name, self.values[INPUT_LIMITS[name]],
                                        self.values["command_timeout"]) for name in INPUT_NAMES}
-        self._commands_live = False     # a command is held that may time out
+        self._commands_live = False     # a command is held (Command.held): it may time out
         self._create_interfaces(tick_timer)
         self.log = self._open_log(self.values["log_path"])
         self._publish_records()
@@ -308,8 +308,7 @@ class HarvesterNode(Node):
     def _expire_commands(self, now: float) -> None:
         """Silent inputs return to 0 (WARN on /diagnostics at once)."""
         expired = [name for name, command in self.commands.items() if command.expire(now)]
-        self._commands_live = any(command.last is not None and not command.timed_out
-                                  for command in self.commands.values())
+        self._commands_live = any(command.held for command in self.commands.values())
         if expired:
             self._hold_commands()
             for name in expired:
