@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.integrate
 import scipy.linalg
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
@@ -71,6 +72,20 @@ def test_sampled_sequence_has_exactly_the_dryden_autocorrelation(dt):
                                atol=1e-12 * sigma ** 2)
 
 
+@pytest.mark.parametrize("dt, length", [(0.05, 10.0), (0.5, 0.1), (1.5, 0.1), (3.0, 0.1),
+                                        (5.0, 0.1), (40.0, 1.0)])
+def test_noise_covariance_is_the_integral_over_the_step(dt, length):
+    # Q_d = int_0^dt e^{A s} B B^T e^{A^T s} ds, with e^{A s} B = e^{-s/L} (1, s): by
+    # quadrature, on both sides of VAN_LOAN_MAX; and a covariance (Cholesky exists)
+    _, q = Dryden(0.02, length).discrete(dt)
+    def entry(i, j):
+        return scipy.integrate.quad(lambda s: math.exp(-2 * s / length) * s ** (i + j),
+                                    0.0, dt, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    expected = np.array([[entry(0, 0), entry(0, 1)], [entry(1, 0), entry(1, 1)]])
+    np.testing.assert_allclose(q, expected, rtol=1e-9)
+    np.linalg.cholesky(q)
+
+
 def test_generated_sequence_matches_the_spectrum_and_variance():
     # statistics of one long seeded realisation (10^6 samples, 10^5 length scales)
     sigma, length, dt = 0.01, 5.0, 0.5
@@ -93,6 +108,7 @@ def test_generated_sequence_matches_the_spectrum_and_variance():
 @given(seed=st.integers(0, 2 ** 32), dt=st.floats(0.001, 5.0), length=st.floats(0.1, 1000.0),
        chunks=st.lists(st.integers(0, 300), min_size=1, max_size=12))
 @example(seed=0, dt=0.75, length=0.5, chunks=[1, 1])    # chunks of one step
+@example(seed=0, dt=5.0, length=0.1, chunks=[0])         # dt / L = 50: Q_d not from Van Loan
 def test_chunks_join_bit_for_bit(seed, dt, length, chunks):
     d = Dryden(0.02, length)
     whole = d.generator(dt, seed).sample(sum(chunks))

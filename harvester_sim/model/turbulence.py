@@ -37,6 +37,10 @@ import scipy.linalg
 
 from .parameters import check_real
 
+VAN_LOAN_MAX = 5.0
+"""dt / L up to which :meth:`Dryden.discrete` takes Q_d from Van Loan's exponential (to
+4e-13 there; the node's dt <= 0.5 and L >= 0.1 stay within it, so its gusts keep their bits)."""
+
 
 @dataclass(frozen=True)
 class Dryden:
@@ -78,13 +82,24 @@ class Dryden:
         return np.array([[1.0 / (2 * p), 1.0 / (4 * p * p)], [1.0 / (4 * p * p), 1.0 / (4 * p ** 3)]])
 
     def discrete(self, dt: float) -> tuple[float, np.ndarray]:
-        """(e^{-p dt}, Q_d): the exact transition factor and the noise covariance over dt."""
+        """(e^{-p dt}, Q_d): the exact transition factor and the noise covariance over dt.
+
+        Q_d from Van Loan's exponential up to dt / L = VAN_LOAN_MAX; beyond, where the
+        e^{dt / L} inside it cancels against e^{-dt / L} (not even positive definite at
+        dt / L = 30), as P - Phi P Phi^T, whose own cancellation is negligible there.
+        """
         dt = check_real("dt", dt, positive=True)
         a, b, _ = self.shaping_filter()
-        van_loan = scipy.linalg.expm(np.block([[-a, b @ b.T], [np.zeros((2, 2)), a.T]]) * dt)
-        phi = van_loan[2:, 2:].T
-        q = phi @ van_loan[:2, 2:]
-        return math.exp(-dt / self.length_scale), 0.5 * (q + q.T)
+        decay = math.exp(-dt / self.length_scale)
+        if dt / self.length_scale > VAN_LOAN_MAX:
+            phi = decay * np.array([[1.0, 0.0], [dt, 1.0]])
+            p = self.stationary_covariance()
+            q = p - phi @ p @ phi.T
+        else:
+            van_loan = scipy.linalg.expm(np.block([[-a, b @ b.T], [np.zeros((2, 2)), a.T]]) * dt)
+            phi = van_loan[2:, 2:].T
+            q = phi @ van_loan[:2, 2:]
+        return decay, 0.5 * (q + q.T)
 
     def generator(self, dt: float, seed: int) -> "DrydenGenerator":
         """A seeded generator of this turbulence at the step ``dt``."""
